@@ -14,7 +14,8 @@ dataset:
   occupied_threshold: 65
   allow_unknown: false
   dense_nodes: 2000       # G_dense: first 2000 Halton points (invalid ones dropped)
-  sparse_nodes: 200       # G_sparse: first 200 of the same sequence -> a subgraph of G_dense
+  sparse_nodes: 350       # G_sparse: first 350 of the same sequence -> a subgraph of G_dense; 350 =
+                          # the Halton share of the planner's default roadmap (500 nodes, 30 % learned)
   radius: 0.1             # r-disc radius on the unit square; maps: 0.1 * sqrt(width * height)
   halton_seed: 0          # the planner's default Halton seed, so G_sparse is the planner's graph
   map_count_free_nodes: true  # maps: 2000 *valid* nodes, r = 0.1 * sqrt(free area) (see problems.py)

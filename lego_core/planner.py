@@ -3,8 +3,9 @@
 One query:
   1. validate start and goal (finite, inside the bounds, free; a blocked goal may move to the
      nearest free state within ``goal_tolerance``, as Nav2 does) -> error codes otherwise;
-  2. roadmap = the world's sparse Halton vertices (built once per planner, with their r-disc edges
-     and the collision status of every edge checked so far: the edge cache of the world)
+  2. roadmap = the world's sparse Halton vertices with their r-disc edges (the geometry is built
+     once per domain object and shared by every planner on it; the collision status of every edge
+     checked so far, the edge cache of the world, is kept per planner)
      + ``sampler_ratio * num_samples`` states from the sampler + start + goal, r-disc connected;
   3. lazy shortest path (LazySP) within the time budget;
   4. no path and ``anytime``: add ``densify_batch`` further Halton states (continuing the same
@@ -16,9 +17,11 @@ from __future__ import annotations
 
 import threading
 import time
+import weakref
 from dataclasses import asdict, dataclass, field, fields, replace
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from lego_core.domains.base import Domain
 from lego_core.errors import ErrorCode, PlanningError
@@ -27,7 +30,7 @@ from lego_core.graphs.roadmap import Roadmap, VertexKind, default_radius
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.classic import HaltonSampler
-from lego_core.search.lazysp import lazy_shortest_path
+from lego_core.search.lazysp import SELECTORS, lazy_shortest_path
 
 
 @dataclass(frozen=True)
@@ -49,7 +52,11 @@ class PlannerConfig:
     goal_tolerance: float = 0.0
     shortcut: bool = False
     seed: int = 0
-    lazy_selector: str = "incident"
+    #: LazySP edge selector (search.lazysp): "auto" takes "incident2" on the 2D wall worlds with the
+    #: exact box test (edge checks ~0.5 us each: checking two hops around a collision halves the
+    #: search time there) and "incident" elsewhere (grid maps: ~15 us an edge, where two hops is 4x
+    #: slower). Every selector returns the same shortest path; they differ in edges checked.
+    lazy_selector: str = "auto"
     inner_search: str = "dijkstra"
     #: Seed of the world's Halton sequence (the sparse graph and densification).
     halton_seed: int = 0
@@ -67,6 +74,8 @@ class PlannerConfig:
             raise ValueError(f"densify_batch must be > 0, got {self.densify_batch}")
         if self.goal_tolerance < 0:
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
+        if self.lazy_selector != "auto" and self.lazy_selector not in SELECTORS:
+            raise ValueError(f"lazy_selector must be 'auto' or one of {list(SELECTORS)}, got {self.lazy_selector!r}")
 
     @classmethod
     def from_dict(cls, d: dict) -> "PlannerConfig":
@@ -121,6 +130,61 @@ def shortcut_path(domain: Domain, path: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+class _HaltonGraph:
+    """The geometry of a world's Halton roadmap for one (halton seed, n, radius): read-only vertices,
+    edges and costs, the KD-tree over the vertices, and the sequence prefix length behind them. No
+    edge status: each Planner keeps its own edge cache."""
+
+    __slots__ = ("vertices", "edges", "costs", "radius", "drawn", "tree")
+
+    def __init__(self, rm: Roadmap, drawn: int):
+        for a in (rm.vertices, rm.edges, rm.costs):
+            a.setflags(write=False)
+        self.vertices, self.edges, self.costs, self.radius = rm.vertices, rm.edges, rm.costs, rm.radius
+        self.drawn = drawn
+        self.tree = cKDTree(rm.vertices) if len(rm.vertices) else None
+
+    def roadmap(self) -> Roadmap:
+        rm = Roadmap(self.vertices, self.edges, self.costs, self.radius,
+                     kinds=np.full(len(self.vertices), VertexKind.HALTON))
+        if self.tree is not None:
+            rm.index_vertices(self.tree)
+        return rm
+
+
+class _WorldCache:
+    """What every Planner on one domain object shares: its Halton roadmaps' geometry and the free
+    fraction behind the default radius. The benchmark builds a fresh Planner per problem (5 problems
+    a world), and building the 500-node r-disc graph (Halton points, validity, KD-tree pairs, costs)
+    was ~1.5 ms of a ~6.5 ms query (scripts/bench_plan2d.py, halton: roadmap_time median 1.5 ->
+    0.15 ms). Edge statuses are not shared: a fresh planner checks its edges again, so the
+    benchmark's fresh planners stay comparable. Keyed by the domain object (weakly), so a domain
+    must not change its obstacles in place (none does: maps make new domains)."""
+
+    MAX_GRAPHS = 8
+
+    def __init__(self):
+        self.lock = threading.Lock()
+        self.graphs: dict[tuple, _HaltonGraph] = {}
+        self.building: dict[tuple, threading.Lock] = {}
+        self.free_fraction: dict[int, float] = {}
+
+
+_worlds: "weakref.WeakKeyDictionary[Domain, _WorldCache]" = weakref.WeakKeyDictionary()
+_worlds_lock = threading.Lock()
+
+
+def _world_cache(domain: Domain) -> _WorldCache | None:
+    try:
+        with _worlds_lock:
+            wc = _worlds.get(domain)
+            if wc is None:
+                wc = _worlds[domain] = _WorldCache()
+            return wc
+    except TypeError:  # not weakly referenceable or not hashable: nothing shared
+        return None
+
+
 class Planner:
     """Plans on one domain (world) with one sampler. Thread-safe: concurrent ``plan`` calls are fine."""
 
@@ -133,6 +197,16 @@ class Planner:
         self._building: dict[tuple, threading.Lock] = {}
         self._drawn: dict[tuple, int] = {}
         self._free_fraction: float | None = None  # Halton prefix length behind each base roadmap
+
+    def lazy_selector(self) -> str:
+        """The LazySP selector for this planner's domain (resolves ``lazy_selector="auto"``)."""
+        sel = self.config.lazy_selector
+        if sel != "auto":
+            return sel
+        from lego_core.domains.point2d import WallWorld
+
+        cheap = isinstance(self.domain, WallWorld) and getattr(self.domain, "checker", None) == "exact"
+        return "incident2" if cheap else "incident"
 
     # -- roadmap pieces --------------------------------------------------------------------------
     def _split(self, num_samples: int) -> tuple[int, int]:
@@ -149,8 +223,15 @@ class Planner:
         if self.config.connection_radius is not None:
             return float(self.config.connection_radius)
         if self._free_fraction is None:
-            probe = halton_points(4096, self.domain.lower, self.domain.upper, seed=self.config.halton_seed)
-            self._free_fraction = max(float(self.domain.is_valid(probe).mean()), 1.0 / 4096)
+            wc = _world_cache(self.domain)
+            seed = self.config.halton_seed
+            frac = wc.free_fraction.get(seed) if wc is not None else None
+            if frac is None:
+                probe = halton_points(4096, self.domain.lower, self.domain.upper, seed=seed)
+                frac = max(float(self.domain.is_valid(probe).mean()), 1.0 / 4096)
+                if wc is not None:
+                    wc.free_fraction[seed] = frac
+            self._free_fraction = frac
         volume = self.domain.volume * self._free_fraction
         return self.config.radius_scale * default_radius(num_samples + 2, self.domain.dim, volume)
 
@@ -169,9 +250,8 @@ class Planner:
             with self._lock:
                 base = self._base.get(key)
             if base is None:
-                pts, drawn = self._valid_halton(n_halton)
-                base = Roadmap.rdisc(pts, radius, kinds=np.full(len(pts), VertexKind.HALTON),
-                                     cost_fn=self.domain.edge_cost)
+                graph = self._halton_graph(n_halton, radius)
+                base, drawn = graph.roadmap(), graph.drawn
                 with self._lock:
                     if len(self._base) >= 4:
                         self._base.pop(next(iter(self._base)))
@@ -180,6 +260,35 @@ class Planner:
                     self._building.pop(key, None)
             with self._lock:
                 return base.copy()
+
+    def _halton_graph(self, n_halton: int, radius: float) -> _HaltonGraph:
+        """The world's Halton roadmap geometry for (n_halton, radius), shared by the planners on
+        this domain object (built once, by the first that needs it)."""
+        wc = _world_cache(self.domain)
+        if wc is None:
+            return self._build_halton_graph(n_halton, radius)
+        key = (self.config.halton_seed, n_halton, radius)
+        with wc.lock:
+            graph = wc.graphs.get(key)
+            if graph is not None:
+                return graph
+            key_lock = wc.building.setdefault(key, threading.Lock())
+        with key_lock:
+            with wc.lock:
+                graph = wc.graphs.get(key)
+            if graph is None:
+                graph = self._build_halton_graph(n_halton, radius)
+                with wc.lock:
+                    if len(wc.graphs) >= wc.MAX_GRAPHS:
+                        wc.graphs.pop(next(iter(wc.graphs)))
+                    wc.graphs[key] = graph
+                    wc.building.pop(key, None)
+            return graph
+
+    def _build_halton_graph(self, n_halton: int, radius: float) -> _HaltonGraph:
+        pts, drawn = self._valid_halton(n_halton)
+        rm = Roadmap.rdisc(pts, radius, kinds=np.full(len(pts), VertexKind.HALTON), cost_fn=self.domain.edge_cost)
+        return _HaltonGraph(rm, drawn)
 
     def _valid_halton(self, n: int) -> tuple[np.ndarray, int]:
         """The first n *valid* points of the world's Halton sequence (invalid ones skipped), so the
@@ -287,23 +396,30 @@ class Planner:
         rm = self._base_roadmap(n_halton, radius)
         stats["roadmap_time"] += time.perf_counter() - tr
         stats["num_halton_nodes"] = rm.num_vertices
+        states = np.zeros((0, d.dim))
         if n_sampled:
             ts = time.perf_counter()
             sampled = self.sampler.sample(Problem(d, start, goal), n_sampled, self._query_rng(start, goal, seed))
             stats["sampling_time"] = time.perf_counter() - ts
             stats["sampler_rejected"] = sampled.rejected
             stats["num_learned_nodes"] = len(sampled.states)
-            tr = time.perf_counter()
-            rm.add_vertices(sampled.states, VertexKind.SAMPLED, cost_fn=d.edge_cost)
-            stats["roadmap_time"] += time.perf_counter() - tr
-        s_idx = int(rm.add_vertices(start[None], VertexKind.START, cost_fn=d.edge_cost)[0])
-        g_idx = int(rm.add_vertices(goal[None], VertexKind.GOAL, cost_fn=d.edge_cost)[0])
+            states = np.asarray(sampled.states, dtype=float).reshape(-1, d.dim)
+        # sampled states, start and goal in one call (against the kept KD-tree of the Halton
+        # vertices): the same vertices, indices and edge set as three calls; 0.54 -> 0.25 ms for
+        # 150 sampled states on 500 Halton ones, 0.17 -> 0.06 ms for start and goal alone.
+        tr = time.perf_counter()
+        kinds = np.concatenate([np.full(len(states), VertexKind.SAMPLED, dtype=np.int8),
+                                np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
+        new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
+        s_idx, g_idx = int(new[-2]), int(new[-1])
+        stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly
         rounds = 0
         result = None
         timed_out = False
+        selector = self.lazy_selector()
         while True:
-            search = lazy_shortest_path(rm, d, s_idx, g_idx, inner=cfg.inner_search, selector=cfg.lazy_selector,
+            search = lazy_shortest_path(rm, d, s_idx, g_idx, inner=cfg.inner_search, selector=selector,
                                         deadline=deadline)
             stats["search_time"] += search.time_s
             stats["search_iterations"] += search.iterations

@@ -18,5 +18,7 @@ class Problem:
         object.__setattr__(self, "start", np.asarray(self.start, dtype=float).reshape(self.domain.dim))
         object.__setattr__(self, "goal", np.asarray(self.goal, dtype=float).reshape(self.domain.dim))
 
-    def condition(self) -> np.ndarray:
-        return self.domain.condition(self.start, self.goal)
+    def condition(self, grid: int | None = None) -> np.ndarray:
+        if grid is None:
+            return self.domain.condition(self.start, self.goal)
+        return self.domain.condition(self.start, self.goal, grid=grid)

@@ -10,7 +10,8 @@ Protocol (choices written down where the paper leaves them open):
   * each sampler gets a *fixed* roadmap of ``num_samples`` nodes (no anytime densification, as in
     the paper): classic samplers provide all of them; a learned sampler provides
     ``learned_ratio * num_samples`` and the world's Halton sequence the rest (the paper's mix);
-    all use the same r-disc radius and LazySP; a fresh Planner per problem (no edge cache carried
+    all use the same r-disc radius (0.1, the dense and extraction graphs' radius) and LazySP; a
+    fresh Planner per problem (no edge cache carried
     across problems, so timings compare);
   * ``<learned>+anytime`` rows: the same learned roadmap with densification on within ``time_budget``;
   * peers (OMPL PRM, PRMstar, RRTConnect): the same validity and edge checks, ``time_budget`` each;
@@ -49,7 +50,11 @@ class BenchConfig:
     problems_per_world: int = 5
     num_samples: int = 500
     learned_ratio: float = 0.3
-    radius: float | None = None  # None: PRM* radius for num_samples in the unit square
+    #: One r-disc radius for every graph of the 2D experiments: the dense graph's, the extraction's
+    #: sparse graph's and the benchmark roadmaps' (so a LEGO target is a node *this* roadmap needs).
+    #: None: the PRM* radius for num_samples (0.169 at 500, which crosses every gap class: the
+    #: rows then differ in cost only).
+    radius: float | None = 0.1
     dense_nodes: int = 2000
     dense_radius: float = 0.1
     time_budget: float = 1.0  # peers and anytime rows

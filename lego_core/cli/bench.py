@@ -28,7 +28,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--num-samples", type=int, default=d.num_samples)
     p.add_argument("--learned-ratio", type=float, default=d.learned_ratio,
                    help="share of the roadmap from a learned sampler (rest: Halton)")
-    p.add_argument("--radius", type=float, default=None, help="r-disc radius (default: PRM* radius for N)")
+    p.add_argument("--radius", type=float, default=d.radius,
+                   help=f"r-disc radius (default {d.radius}, the dense and extraction graphs'; 0 = the PRM* radius for N)")
     p.add_argument("--corrupt", choices=["walls+squares", "squares"], default=None,
                    help="test on a corrupted family (train/test mismatch, the paper's Fig. 7)")
     p.add_argument("--peers", default="", help="'ompl' (PRM, PRMstar, RRTConnect) or a comma list of " + ",".join(PEERS))
@@ -69,7 +70,7 @@ def main(argv=None) -> int:
     cfg = BenchConfig(domain=args.domain, gap=args.gap, family=args.corrupt or "walls",
                       samplers=tuple(s.strip() for s in args.samplers.split(",") if s.strip()),
                       problems=args.problems, problems_per_world=args.problems_per_world,
-                      num_samples=args.num_samples, learned_ratio=args.learned_ratio, radius=args.radius,
+                      num_samples=args.num_samples, learned_ratio=args.learned_ratio, radius=args.radius or None,
                       time_budget=args.time_budget, anytime_rows=not args.no_anytime_rows, peers=peers,
                       models_dir=args.models_dir, model_paths=models, seed=args.seed)
     try:

@@ -36,6 +36,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--patience", type=int, default=d.patience, help="early-stopping patience (epochs)")
     p.add_argument("--val-fraction", type=float, default=d.val_fraction, help="held-out share of worlds")
     p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--condition-grid", type=int, default=None, metavar="N",
+                   help="occupancy grid side of the condition (default: the dataset's, 10 as in the paper); "
+                        "another N is re-derived from the dataset's recorded worlds")
+    p.add_argument("--condition-encoder", choices=("flat", "conv"), default=d.condition_encoder,
+                   help="flat: the condition vector straight into the MLPs (the paper); conv: a small CNN "
+                        "over the occupancy grid first")
+    p.add_argument("--augment", choices=("auto", "none", "d4"), default="auto",
+                   help="training-row augmentation: d4 = the unit square's 8 symmetries; auto = d4 for "
+                        "generated 2D worlds, none for maps")
     p.add_argument("--threads", type=int, default=None, help="torch CPU threads (default: torch's)")
     p.add_argument("--no-progress", action="store_true")
     return p
@@ -102,20 +111,37 @@ def main(argv=None) -> int:
     if ds.num_rows < 10:
         print(f"lego-train: {args.dataset} has only {ds.num_rows} target rows; generate more problems", file=sys.stderr)
         return 2
+    augment = args.augment
+    if augment == "auto":
+        augment = "d4" if ds.meta.get("domain", "2d") == "2d" and ds.dim == 2 else "none"
+    if augment == "d4" and ds.meta.get("domain", "2d") != "2d":
+        print("lego-train: --augment d4 is for the generated 2D worlds (a map's mirror image is another map)",
+              file=sys.stderr)
+        return 2
+    grid = int(round((ds.condition_dim - 2 * ds.dim) ** 0.5))
+    y = ds.y
+    if args.condition_grid is not None and args.condition_grid != grid:
+        if not 2 <= args.condition_grid <= 256:
+            print(f"lego-train: --condition-grid must be in [2, 256], got {args.condition_grid}", file=sys.stderr)
+            return 2
+        grid = args.condition_grid
+        print(f"re-deriving the conditions with a {grid}x{grid} occupancy grid from the dataset's worlds")
+        y = ds.conditions(grid)
     try:
-        config = CVAEConfig(x_dim=ds.dim, y_dim=ds.condition_dim, latent_dim=args.latent, hidden=tuple(args.hidden),
+        config = CVAEConfig(x_dim=ds.dim, y_dim=y.shape[1], latent_dim=args.latent, hidden=tuple(args.hidden),
                             kl_weight=args.kl_weight, learning_rate=args.lr, batch_size=args.batch_size,
                             max_epochs=args.epochs, patience=args.patience, val_fraction=args.val_fraction,
-                            seed=args.seed)
+                            seed=args.seed, augment=augment, condition_encoder=args.condition_encoder)
     except ValueError as exc:
         print(f"lego-train: {exc}", file=sys.stderr)
         return 2
     by = "world" if ds.num_worlds >= 5 else "problem"
     train_rows, val_rows = ds.split_rows(config.val_fraction, by=by, seed=config.seed)
     print(ds.summary())
-    print(f"training on {len(train_rows)} rows, {len(val_rows)} held out (split by {by})")
-    result = train_cvae(ds.X, ds.y, train_rows, val_rows, config, progress=not args.no_progress, threads=args.threads)
-    spec = feature_spec(grid=int(round((ds.condition_dim - 2 * ds.dim) ** 0.5)), x_dim=ds.dim)
+    print(f"training on {len(train_rows)} rows{' (x8 by d4 symmetry)' if augment == 'd4' else ''}, "
+          f"{len(val_rows)} held out (split by {by})")
+    result = train_cvae(ds.X, y, train_rows, val_rows, config, progress=not args.no_progress, threads=args.threads)
+    spec = feature_spec(grid=grid, x_dim=ds.dim)
     provenance = {"path": str(args.dataset), "sha256": sha256_of(args.dataset), "scheme": ds.scheme,
                   "rows": ds.num_rows, "problems": ds.num_problems, "worlds": ds.num_worlds,
                   "config": ds.meta.get("config", {}), "lego_core_version": ds.meta.get("lego_core_version"),

@@ -131,6 +131,21 @@ class Dataset:
             warnings.warn(f"map {spec.map_path} changed since the dataset was made (sha256 differs)", stacklevel=2)
         return spec.build()
 
+    def conditions(self, grid: int) -> np.ndarray:
+        """(N, c') conditions of every row with a ``grid`` x ``grid`` occupancy, re-derived from the
+        recorded worlds, starts and goals (``y`` holds the 10x10 condition made at generation)."""
+        out = np.empty((self.num_rows, 2 * self.dim + grid * grid), dtype=np.float32)
+        worlds: dict[int, object] = {}
+        for p in range(self.num_problems):
+            rows = self.row_problem == p
+            if not rows.any():
+                continue
+            w = int(self.problem_world[p])
+            if w not in worlds:
+                worlds[w] = self.world(w)
+            out[rows] = worlds[w].condition(self.problem_start[p], self.problem_goal[p], grid=grid)
+        return out
+
     def summary(self) -> str:
         per = self.problem_num_targets
         return (f"{self.scheme} dataset: {self.num_rows} target rows, {self.num_problems} problems in "

@@ -48,7 +48,7 @@ class DatasetConfig:
     occupied_threshold: int = 65
     allow_unknown: bool = False
     dense_nodes: int = 2000
-    sparse_nodes: int = 200
+    sparse_nodes: int = 350  # the Halton share of the planner's default roadmap (500 x 0.7)
     radius: float = 0.1
     halton_seed: int = 0
     map_count_free_nodes: bool = True  # maps: dense_nodes valid nodes, r scaled by the free area

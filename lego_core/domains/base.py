@@ -103,14 +103,16 @@ class Domain(ABC):
             cache[n] = occ
         return cache[n]
 
-    def condition(self, start: np.ndarray, goal: np.ndarray) -> np.ndarray:
-        """The CVAE condition y: normalized start, normalized goal, flattened n x n occupancy.
+    def condition(self, start: np.ndarray, goal: np.ndarray, grid: int = CONDITION_GRID) -> np.ndarray:
+        """The CVAE condition y: normalized start, normalized goal, flattened grid x grid occupancy.
 
         Choice (the paper says "a 10x10 occupancy grid"): the blocked *fraction* of each block,
-        not a 0/1 flag, so thin walls and narrow gaps leave a trace in the condition.
+        not a 0/1 flag, so thin walls and narrow gaps leave a trace in the condition. ``grid`` is
+        the model's choice (recorded in its checkpoint); datasets store the 10x10 condition and
+        ``lego-train --condition-grid N`` re-derives another from the recorded worlds.
         """
         return np.concatenate([self.normalize(start).ravel(), self.normalize(goal).ravel(),
-                               self.occupancy().ravel()]).astype(np.float32)
+                               self.occupancy(int(grid)).ravel()]).astype(np.float32)
 
     # -- rasterization and drawing (2D) ----------------------------------------------------------
     def raster(self) -> BlockedGrid:

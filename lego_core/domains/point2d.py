@@ -19,10 +19,14 @@ from lego_core.domains.base import Domain
 from lego_core.geometry.boxes import FclBoxChecker, points_in_boxes, segments_hit_boxes
 from lego_core.geometry.grid import BlockedGrid
 
-#: Gap width ranges (unit-square units) per class. With the 2000-node dense graph (node spacing
-#: ~0.022, r = 0.1) every class is passable by the dense graph; a 200-node sparse graph (spacing
-#: ~0.07) rarely passes a small gap.
-GAP_WIDTHS = {"large": (0.12, 0.18), "medium": (0.07, 0.10), "small": (0.035, 0.05)}
+#: Gap width ranges (unit-square units) per class. Chosen (the paper gives pictures, not widths) so
+#: that the benchmark's fixed roadmap -- 500 Halton nodes, r = 0.1, node spacing ~0.045 -- fails
+#: often enough to tell samplers apart, the way the paper's Halton rows do (measured, 90 problems
+#: per class, walls 0.03 thick: Halton-500 solves 0.59 / 0.79 / 0.91 of small / medium / large;
+#: the paper's Halton: .36 / .48 / .73). The 2000-node dense graph (spacing ~0.022, r = 0.1) still
+#: crosses every class (every sampled problem is dense-connected by construction). Wider gaps
+#: (0.035 and up) are crossed by Halton-500 at r = 0.1 in >= 95 % of problems: nothing to learn.
+GAP_WIDTHS = {"large": (0.03, 0.045), "medium": (0.02, 0.03), "small": (0.015, 0.02)}
 FAMILIES = ("walls", "walls+squares", "squares")
 
 
@@ -37,15 +41,23 @@ class WorldConfig:
     wall_range: tuple[float, float] = (0.2, 0.8)  # where wall centre lines may lie
     num_squares: tuple[int, int] = (4, 8)
     square_side: tuple[float, float] = (0.05, 0.12)
+    #: width range per gap class; recorded with every world, so a dataset's worlds rebuild the same
+    #: even if GAP_WIDTHS changes later
+    gap_widths: dict = field(default_factory=lambda: {k: tuple(v) for k, v in GAP_WIDTHS.items()})
 
     def __post_init__(self):
         if self.family not in FAMILIES:
             raise ValueError(f"unknown world family {self.family!r}; choose from {FAMILIES}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):
             raise ValueError(f"unknown gap class {self.gap!r}; choose from {(*GAP_WIDTHS, 'mixed')}")
+        object.__setattr__(self, "gap_widths", {str(k): tuple(float(x) for x in v) for k, v in self.gap_widths.items()})
+        if set(self.gap_widths) != set(GAP_WIDTHS):
+            raise ValueError(f"gap_widths needs the classes {sorted(GAP_WIDTHS)}, got {sorted(self.gap_widths)}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        d = asdict(self)
+        d["gap_widths"] = {k: list(v) for k, v in self.gap_widths.items()}
+        return d
 
 
 class WallWorld(Domain):
@@ -108,7 +120,8 @@ class WallWorld(Domain):
         return cand if cand is not None and self.is_valid(cand[None])[0] else None
 
 
-def _wall_boxes(rng: np.random.Generator, cfg: WorldConfig) -> list[list[float]]:
+def _wall_boxes(rng: np.random.Generator, cfg: WorldConfig, gaps: list | None = None) -> list[list[float]]:
+    """The walls' boxes; ``gaps`` (if given) receives each gap's (centre x, centre y, width)."""
     vertical = bool(rng.integers(2))
     n_walls = int(rng.integers(cfg.num_walls[0], cfg.num_walls[1] + 1))
     positions: list[float] = []
@@ -123,7 +136,7 @@ def _wall_boxes(rng: np.random.Generator, cfg: WorldConfig) -> list[list[float]]
     for pos in sorted(positions):
         n_gaps = int(rng.integers(cfg.gaps_per_wall[0], cfg.gaps_per_wall[1] + 1))
         gap_class = cfg.gap if cfg.gap != "mixed" else str(rng.choice(list(GAP_WIDTHS)))
-        widths = rng.uniform(*GAP_WIDTHS[gap_class], size=n_gaps)
+        widths = rng.uniform(*cfg.gap_widths[gap_class], size=n_gaps)
         # Gap centres, separated so gaps never merge and stay away from the border.
         for _ in range(200):
             centres = np.sort(rng.uniform(0.1, 0.9, size=n_gaps))
@@ -132,6 +145,8 @@ def _wall_boxes(rng: np.random.Generator, cfg: WorldConfig) -> list[list[float]]
         cuts = [0.0]
         for c, w in zip(centres, widths):
             cuts += [c - w / 2, c + w / 2]
+            if gaps is not None:
+                gaps.append([float(pos), float(c), float(w)] if vertical else [float(c), float(pos), float(w)])
         cuts.append(1.0)
         for s0, s1 in zip(cuts[0::2], cuts[1::2]):
             if s1 - s0 <= 1e-9:
@@ -158,9 +173,15 @@ def generate_world(config: WorldConfig | None = None, seed: int = 0, checker: st
     cfg = config or WorldConfig()
     rng = np.random.default_rng(np.random.SeedSequence([seed, 0x1E60]))
     boxes: list[list[float]] = []
+    gaps: list[list[float]] = []
     if cfg.family in ("walls", "walls+squares"):
-        boxes += _wall_boxes(rng, cfg)
+        boxes += _wall_boxes(rng, cfg, gaps)
     if cfg.family in ("walls+squares", "squares"):
         boxes += _square_boxes(rng, cfg)
     return WallWorld(np.array(boxes, dtype=float).reshape(-1, 4), checker=checker,
-                     meta={"seed": int(seed), "world_config": cfg.to_dict()})
+                     meta={"seed": int(seed), "world_config": cfg.to_dict(), "gaps": gaps})
+
+
+def gap_centres(world: WallWorld) -> np.ndarray:
+    """(k, 3) centre x, centre y and width of each wall gap of a generated world (empty if none)."""
+    return np.asarray(world.meta.get("gaps", []), dtype=float).reshape(-1, 3)

@@ -52,6 +52,9 @@ class Roadmap:
         self.kinds = np.zeros(n, dtype=np.int8) if kinds is None else np.asarray(kinds, dtype=np.int8).copy()
         self.status = np.zeros(len(self.edges), dtype=np.int8) if status is None else np.asarray(status, np.int8).copy()
         self.edges_checked = 0  # collision checks this roadmap has performed
+        # Optional KD-tree over the current vertices (index_vertices; a planner keeps one for its
+        # Halton roadmap): add_vertices queries it instead of building one, while it covers them all.
+        self._tree: cKDTree | None = None
 
     # -- construction ----------------------------------------------------------------------------
     @classmethod
@@ -69,13 +72,25 @@ class Roadmap:
     def copy(self) -> "Roadmap":
         rm = Roadmap(self.vertices.copy(), self.edges.copy(), self.costs.copy(), self.radius,
                      self.kinds, self.status)
+        rm._tree = self._tree  # immutable, and over the same vertices
         return rm
 
-    def add_vertices(self, points: np.ndarray, kind: VertexKind = VertexKind.SAMPLED, cost_fn=None,
+    def index_vertices(self, tree: cKDTree | None = None) -> cKDTree:
+        """Keep a KD-tree over the current vertices (``tree``, if it is one over them, or a new one)
+        for later ``add_vertices`` calls; returns it. Vertices added later are not in it: the next
+        call after that builds a tree over all vertices as usual."""
+        if tree is None or tree.n != self.num_vertices:
+            tree = cKDTree(self.vertices)
+        self._tree = tree
+        return tree
+
+    def add_vertices(self, points: np.ndarray, kind: VertexKind | np.ndarray = VertexKind.SAMPLED, cost_fn=None,
                      radius: float | None = None) -> np.ndarray:
         """Append vertices and connect them (to everything, and to each other) by the r-disc rule.
 
-        Returns the new vertices' indices. Existing edges, and their status, are untouched.
+        ``kind``: one VertexKind for all points, or one per point. Returns the new vertices'
+        indices. Existing edges, and their status, are untouched; the new edges are appended (new-old
+        pairs, then new-new pairs, each edge once).
         """
         dim = self.vertices.shape[1] if self.vertices.ndim == 2 and self.vertices.shape[1] else np.shape(points)[-1]
         points = np.asarray(points, dtype=float).reshape(-1, dim)
@@ -84,19 +99,35 @@ class Roadmap:
         new_idx = np.arange(n_old, n_old + len(points))
         if len(points) == 0:
             return new_idx
+        kinds = np.broadcast_to(np.asarray(kind, dtype=np.int8), (len(points),))
         if n_old == 0:
             self.vertices = np.zeros((0, dim))
-        all_v = np.vstack([self.vertices, points]) if n_old else points
-        hits = cKDTree(points).sparse_distance_matrix(cKDTree(all_v), r, output_type="ndarray")
-        gi = hits["i"].astype(np.int64) + n_old
-        gj = hits["j"].astype(np.int64)
-        keep = (gj < n_old) | (gj < gi)  # new-old pairs, and new-new pairs once
-        i, j = np.minimum(gi[keep], gj[keep]), np.maximum(gi[keep], gj[keep])
+        # Two queries (new x old against the old vertices' tree, which a planner keeps, and new x
+        # new) give the same pairs as one query of the new points against all vertices: each pair's
+        # distance is computed the same way (tests/unit/test_graphs.py compares them). With a kept
+        # tree this skips building one over all vertices: 152 points onto 500, 0.54 ms as three
+        # calls before -> 0.25 ms as one call now.
+        new_tree = cKDTree(points)
+        parts_i, parts_j = [], []
+        if n_old:
+            old_tree = self._tree if self._tree is not None and self._tree.n == n_old else cKDTree(self.vertices)
+            hits = new_tree.sparse_distance_matrix(old_tree, r, output_type="ndarray")
+            parts_i.append(hits["j"].astype(np.int64))  # old < new
+            parts_j.append(hits["i"].astype(np.int64) + n_old)
+        if len(points) > 1:
+            hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
+            keep = hits["j"] < hits["i"]  # each new-new pair once
+            parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
+            parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
         # (with output_type="ndarray", sparse_distance_matrix keeps zero distances: coincident
         # points get their edge; tests/unit/test_graphs.py checks it)
-        new_edges = np.stack([i, j], axis=1) if len(i) else np.zeros((0, 2), dtype=np.int64)
+        if parts_i:
+            new_edges = np.stack([np.concatenate(parts_i), np.concatenate(parts_j)], axis=1)
+        else:
+            new_edges = np.zeros((0, 2), dtype=np.int64)
+        all_v = np.vstack([self.vertices, points]) if n_old else points
         self.vertices = all_v
-        self.kinds = np.concatenate([self.kinds, np.full(len(points), int(kind), dtype=np.int8)])
+        self.kinds = np.concatenate([self.kinds, kinds])
         self.edges = np.vstack([self.edges, new_edges])
         self.costs = np.concatenate([self.costs, np.maximum(_costs(all_v, new_edges, cost_fn), _MIN_COST)])
         self.status = np.concatenate([self.status, np.zeros(len(new_edges), dtype=np.int8)])

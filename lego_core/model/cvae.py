@@ -23,11 +23,15 @@ class CVAEConfig:
     latent_dim: int = 3  # paper: 3 for 2D / 5D, 5 for 7D and up
     hidden: tuple[int, ...] = (512, 512)
     # The paper's appendix chose 2e-4 (the authors' code effectively 4e-4) on unstandardized
-    # coordinates. Our loss is on *standardized* x (std ~0.28 in the unit square), which makes the
-    # reconstruction term ~13x larger, so the same lambda weighs the KL term 13x less: at 2e-4 the
-    # latent code memorizes x (KL ~12 nats) and prior samples ignore the condition. Measured on the
-    # 2D LEGO dataset (25 epochs, 150 held-out problems; mean distance from each true target to the
-    # nearest of 100 samples): 0.082 at 2e-4, 0.039 at 1e-2, 0.038 at 1e-1. Default: 1e-2.
+    # coordinates. Our loss is on *standardized* x (std ~0.28 in the unit square): the latent then
+    # carries x to a precision of about sqrt(kl_weight / 2) standard deviations, so a small lambda
+    # lets z memorize the target and the decoder ignore the condition (prior samples fill a blob
+    # around the square's centre, whatever the world). Measured on the 2D LEGO dataset (1000 worlds
+    # x 2 problems, d4 augmentation, 40 unseen small-gap problems, share of 150 samples within 0.03
+    # of a wall gap; uniform: 0.5 %): 10x10 flat, 1e-2: 1.4 %; 10x10 flat, 0.1: 2.5 %; 10x10 flat,
+    # 1.0: 5.7 % but collapsed onto one line between the walls; 32x32 conv, 0.1: 10.9 %; 32x32 conv,
+    # 0.3: 6.7 %. The default stays 1e-2 for the map models (one building: nothing to condition
+    # away); the shipped 2D models use 0.1 (scripts/make_models.sh).
     kl_weight: float = 1e-2
     learning_rate: float = 1e-3
     batch_size: int = 256
@@ -35,19 +39,44 @@ class CVAEConfig:
     patience: int = 15  # early stopping: epochs without held-out improvement
     val_fraction: float = 0.1  # held-out split, by problem
     seed: int = 0
+    #: Training-row augmentation (lego_core.model.augment): "none", or "d4" (the unit square's 8
+    #: symmetries; for the generated 2D worlds, never for a map).
+    augment: str = "none"
+    #: How the condition enters the MLPs. "flat": the vector as is (the paper's). "conv": the
+    #: occupancy grid (the last grid*grid entries, grid = sqrt(y_dim - 2 x_dim)) goes through a small
+    #: CNN first (3 conv layers of conv_channels, 3x3, max-pooling after the first two, then a
+    #: linear layer to conv_features), concatenated with start and goal. Why: an MLP on a flat grid
+    #: must learn "a gap here" separately for every cell; the CNN shares that detector across the
+    #: grid (measured, see kl_weight: 1.4-5.7 % of the flat models' samples lie near a gap, 10.9 %
+    #: of the conv model's; small-gap success at 500 nodes 0.82 vs Halton's 0.57, lego-bench).
+    condition_encoder: str = "flat"
+    conv_channels: tuple[int, ...] = (8, 16, 16)
+    conv_features: int = 128
 
     def __post_init__(self):
         object.__setattr__(self, "hidden", tuple(int(h) for h in self.hidden))
+        object.__setattr__(self, "conv_channels", tuple(int(c) for c in self.conv_channels))
+        if self.condition_encoder not in ("flat", "conv"):
+            raise ValueError(f"condition_encoder must be 'flat' or 'conv', got {self.condition_encoder!r}")
+        if self.condition_encoder == "conv":
+            g = int(round((self.y_dim - 2 * self.x_dim) ** 0.5))
+            if g * g != self.y_dim - 2 * self.x_dim or g < 4 or len(self.conv_channels) != 3:
+                raise ValueError("condition_encoder 'conv' needs y = start + goal + a square grid of side >= 4 "
+                                 f"and 3 conv_channels; got y_dim {self.y_dim}, x_dim {self.x_dim}, "
+                                 f"channels {self.conv_channels}")
         if self.latent_dim < 1 or self.x_dim < 1 or self.y_dim < 1:
             raise ValueError("x_dim, y_dim and latent_dim must be >= 1")
         if not self.kl_weight >= 0:
             raise ValueError(f"kl_weight must be >= 0, got {self.kl_weight}")
+        if self.augment not in ("none", "d4"):
+            raise ValueError(f"augment must be 'none' or 'd4', got {self.augment!r}")
         if not 0 < self.val_fraction < 1:
             raise ValueError(f"val_fraction must be in (0, 1), got {self.val_fraction}")
 
     def to_dict(self) -> dict:
         d = asdict(self)
         d["hidden"] = list(self.hidden)
+        d["conv_channels"] = list(self.conv_channels)
         return d
 
     @classmethod
@@ -84,25 +113,56 @@ class Normalizer:
         return a * self.std + self.mean
 
 
+class ConvCondition(nn.Module):
+    """start + goal + CNN features of the occupancy grid (``CVAEConfig.condition_encoder == "conv"``)."""
+
+    def __init__(self, config: CVAEConfig):
+        super().__init__()
+        self.head = 2 * config.x_dim
+        self.grid = int(round((config.y_dim - self.head) ** 0.5))
+        c1, c2, c3 = config.conv_channels
+        side = self.grid // 2 // 2
+        self.net = nn.Sequential(
+            nn.Conv2d(1, c1, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(c1, c2, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(c2, c3, 3, padding=1), nn.ReLU(), nn.Flatten(),
+            nn.Linear(c3 * side * side, config.conv_features), nn.ReLU())
+        self.out_dim = self.head + config.conv_features
+
+    def forward(self, y: torch.Tensor) -> torch.Tensor:
+        occ = y[:, self.head:].reshape(-1, 1, self.grid, self.grid)
+        return torch.cat([y[:, :self.head], self.net(occ)], dim=1)
+
+
 class CVAE(nn.Module):
     def __init__(self, config: CVAEConfig):
         super().__init__()
         self.config = config
         h = list(config.hidden)
-        self.encoder = _mlp([config.x_dim + config.y_dim, *h, 2 * config.latent_dim])
-        self.decoder = _mlp([config.latent_dim + config.y_dim, *h, config.x_dim])
+        self.condition = ConvCondition(config) if config.condition_encoder == "conv" else None
+        c = self.condition.out_dim if self.condition is not None else config.y_dim
+        self.encoder = _mlp([config.x_dim + c, *h, 2 * config.latent_dim])
+        self.decoder = _mlp([config.latent_dim + c, *h, config.x_dim])
+
+    def features(self, y: torch.Tensor) -> torch.Tensor:
+        """What the MLPs see of the (normalized) condition y: y itself, or start/goal + CNN features."""
+        return y if self.condition is None else self.condition(y)
 
     def encode(self, x: torch.Tensor, y: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        mu, logvar = self.encoder(torch.cat([x, y], dim=1)).chunk(2, dim=1)
-        return mu, logvar.clamp(-12.0, 12.0)
+        return self._encode(x, self.features(y))
 
     def decode(self, z: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
-        return self.decoder(torch.cat([z, y], dim=1))
+        return self.decoder(torch.cat([z, self.features(y)], dim=1))
+
+    def _encode(self, x, c):
+        mu, logvar = self.encoder(torch.cat([x, c], dim=1)).chunk(2, dim=1)
+        return mu, logvar.clamp(-12.0, 12.0)
 
     def forward(self, x, y):
-        mu, logvar = self.encode(x, y)
+        c = self.features(y)
+        mu, logvar = self._encode(x, c)
         z = mu + torch.randn_like(mu) * torch.exp(0.5 * logvar)
-        return self.decode(z, y), mu, logvar
+        return self.decoder(torch.cat([z, c], dim=1)), mu, logvar
 
     def loss(self, x, y) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """(total, reconstruction, KL), each a batch mean."""

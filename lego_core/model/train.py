@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import torch
 
+from lego_core.model.augment import augment
 from lego_core.model.cvae import CVAE, CVAEConfig, Normalizer
 
 
@@ -25,7 +26,9 @@ class TrainResult:
 
 def train_cvae(X: np.ndarray, y: np.ndarray, train_rows: np.ndarray, val_rows: np.ndarray, config: CVAEConfig,
                progress: bool = True, threads: int | None = None) -> TrainResult:
-    """Fit a CVAE on rows ``train_rows``; keep the weights of the epoch with the best held-out loss."""
+    """Fit a CVAE on rows ``train_rows``; keep the weights of the epoch with the best held-out loss.
+
+    ``config.augment`` applies to the training rows only; the held-out rows stay as extracted."""
     t0 = time.perf_counter()
     if len(train_rows) == 0:
         raise ValueError("no training rows")
@@ -33,10 +36,22 @@ def train_cvae(X: np.ndarray, y: np.ndarray, train_rows: np.ndarray, val_rows: n
     rng = np.random.default_rng(config.seed)
     if threads:
         torch.set_num_threads(threads)
-    x_norm = Normalizer.fit(X[train_rows])
-    y_norm = Normalizer.fit(y[train_rows])
-    xt = torch.from_numpy(x_norm.forward(X).astype(np.float32))
-    yt = torch.from_numpy(y_norm.forward(y).astype(np.float32))
+    X_train, y_train = augment(X[train_rows], y[train_rows], config.augment)
+    val_rows = np.asarray(val_rows, dtype=np.int64)
+    # Rows 0..len(X_train)-1 are the (augmented) training rows, the held-out rows follow.
+    X_all = np.concatenate([X_train, np.asarray(X, np.float32)[val_rows]])
+    y_all = np.concatenate([y_train, np.asarray(y, np.float32)[val_rows]])
+    train_rows = np.arange(len(X_train))
+    val_rows = np.arange(len(X_train), len(X_all))
+    x_norm = Normalizer.fit(X_train)
+    y_norm = Normalizer.fit(y_train)
+    if config.condition_encoder == "conv":
+        # the CNN sees the occupancy fractions as they are (per-cell standardization would give
+        # every cell its own scale and break the shared detector); start and goal are standardized
+        head = 2 * config.x_dim
+        y_norm.mean[head:], y_norm.std[head:] = 0.0, 1.0
+    xt = torch.from_numpy(x_norm.forward(X_all).astype(np.float32))
+    yt = torch.from_numpy(y_norm.forward(y_all).astype(np.float32))
     model = CVAE(config)
     opt = torch.optim.Adam(model.parameters(), lr=config.learning_rate)
     history: list[dict] = []

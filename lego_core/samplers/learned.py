@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 import torch
+from torch import nn
 
 from lego_core.model.checkpoint import CheckpointError, LoadedModel, feature_spec, load_checkpoint
 from lego_core.problem import Problem
@@ -39,39 +40,133 @@ def map_fingerprint(domain) -> str:
     return h.hexdigest()[:16]
 
 
+class _DecoderKernel:
+    """The decoder MLP as plain tensor ops on weights cached once (a snapshot: load the checkpoint
+    again after changing the model's weights).
+
+    ``forward(y, z)`` equals ``x_norm.inverse(decoder(cat([z, y])))`` for one normalized condition
+    ``y`` and latent rows ``z`` (to float32 rounding; ``tests/unit/test_learned_decode.py`` checks 1e-5).
+    What it does and why (measured with ``scripts/bench_sampling.py`` and micro-benchmarks on the
+    2-core AMD EPYC (Zen 5) dev box, torch 2.13, 512-512 decoder, 260 rows, 1 thread):
+      * the condition's share of the first layer is one (512 x 104) matrix-vector product, so the
+        first layer is an (n x latent) product;
+      * the layers go through oneDNN (``torch.ops.mkldnn._linear_pointwise``, weights pre-packed
+        once, ReLU fused): oneDNN JITs AVX-512 kernels on this CPU, while the MKL sgemm behind
+        ``torch.addmm`` / ``nn.Linear`` takes an AVX2 path (~96 GFLOP/s): the 512 x 512 layer takes
+        0.66 ms instead of 1.42 ms (packing saves ~0.07 ms of that; the first layer in oneDNN
+        ~0.03 ms; the 512 x 2 output layer stays in addmm, oneDNN was no faster there). A
+        self-check at construction falls back to ``addmm`` + ``relu_`` if the op is missing,
+        fails or disagrees (``backend`` says which path is in use);
+      * weights keep the ``nn.Linear`` (out x in) layout and are used through ``.T`` views: a
+        contiguous transposed copy was slower with MKL (512x512: 1.47 vs 1.42 ms; 512x2 output
+        layer: 0.12 vs 0.05 ms);
+      * the output de-standardization (x * std + mean) is folded into the last layer;
+      * not kept: preallocated ``out=`` buffers (no measurable gain, and they would need to be
+        per thread: ``Planner`` is thread-safe); dropping first-layer units that are zero for the
+        whole batch (~19% of 512 here) - the column gather costs what the smaller product saves
+        once the product runs in oneDNN; numpy's OpenBLAS (1.27 ms, AVX2).
+    """
+
+    def __init__(self, decoder: nn.Sequential, latent_dim: int, x_mean: torch.Tensor, x_std: torch.Tensor,
+                 use_onednn: bool = True):
+        self.decoder = decoder
+        self.latent_dim = int(latent_dim)
+        self.x_mean, self.x_std = x_mean, x_std
+        mods = list(decoder)
+        linears = mods[0::2]
+        self.generic = not (len(mods) % 2 == 1 and all(isinstance(m, nn.Linear) for m in linears)
+                            and all(isinstance(m, nn.ReLU) for m in mods[1::2]))
+        first = mods[0]
+        self.hidden, self.packed, self.backend = [], None, "generic"
+        with torch.no_grad():
+            w = first.weight.detach()
+            self.w_z = w[:, :latent_dim].contiguous()  # (h1, latent)
+            self.w_y = w[:, latent_dim:].contiguous()  # (h1, y_dim)
+            self.b_1 = first.bias.detach().clone()
+            if self.generic:
+                return
+            self.hidden = [(m.weight.detach().contiguous(), m.bias.detach().clone()) for m in linears[1:-1]]
+            last = linears[-1]
+            self.w_out = (last.weight.detach() * x_std[:, None]).contiguous()  # (x_dim, h_last)
+            self.b_out = last.bias.detach() * x_std + x_mean
+        self.packed = self._pack_onednn() if use_onednn else None
+        self.backend = "generic" if self.generic else ("onednn" if self.packed is not None else "addmm")
+
+    def _pack_onednn(self):
+        """oneDNN-packed weights (the first layer's latent part, the hidden layers), or None if
+        oneDNN is not usable here or disagrees with the addmm path on a few test batches."""
+        try:
+            if not torch.backends.mkldnn.is_available():
+                return None
+            reorder = torch.ops.mkldnn._reorder_linear_weight
+            packed = (reorder(self.w_z, 256), [(reorder(w, 256), b) for w, b in self.hidden])
+            g = torch.Generator().manual_seed(0)
+            y = torch.randn(self.w_y.shape[1], generator=g)
+            for rows in (1, 37, 300):  # the packed weights serve any batch size
+                z = torch.randn(rows, self.latent_dim, generator=g)
+                fast, plain = self._forward(y, z, packed), self._forward(y, z, None)
+                if fast.shape != plain.shape or not torch.allclose(fast, plain, rtol=1e-5, atol=1e-6):
+                    return None
+            return packed
+        except Exception:  # noqa: BLE001 - a private op: absent or refusing on this build / CPU
+            return None
+
+    def forward(self, y: torch.Tensor, z: torch.Tensor) -> torch.Tensor:
+        """(n, x_dim) de-standardized decoder outputs for normalized condition y and latents z (n, latent)."""
+        return self._forward(y, z, self.packed)
+
+    def _forward(self, y, z, packed):
+        bias = torch.addmv(self.b_1, self.w_y, y)
+        if self.generic:  # not Linear/ReLU alternating: run the model's own modules after layer 1
+            return self.decoder[1:](torch.addmm(bias, z, self.w_z.T)) * self.x_std + self.x_mean
+        if packed is not None:
+            op = torch.ops.mkldnn._linear_pointwise
+            w_z, hidden = packed
+            h = op(z, w_z, bias, "relu", [], "")
+            for w, b in hidden:
+                h = op(h, w, b, "relu", [], "")
+        else:
+            h = torch.addmm(bias, z, self.w_z.T).relu_()
+            for w, b in self.hidden:
+                h = torch.addmm(b, h, w.T).relu_()
+        return torch.addmm(self.b_out, h, self.w_out.T)
+
+
 class LearnedSampler(Sampler):
     uses_problem = True
     max_rounds = 8
-    #: first decoder batch = oversample * n (the 2D models' decoded states are ~80% valid)
+    #: first decoder batch = oversample * n (the 2D models' decoded states are ~89% valid, 5th
+    #: percentile over problems ~83%: 1.3 n is one decoder call for all but rare problems)
     oversample = 1.3
 
     def __init__(self, model: LoadedModel, name: str | None = None):
         self.loaded = model
         self.name = name or str(model.dataset.get("scheme") or "learned")
+        #: side of the occupancy grid in the model's condition (its checkpoint's feature spec)
+        self.grid = int(model.spec.get("grid", 10))
         self._x_mean = torch.from_numpy(np.asarray(model.x_norm.mean, np.float32))
         self._x_std = torch.from_numpy(np.asarray(model.x_norm.std, np.float32))
         self._y_mean = np.asarray(model.y_norm.mean, np.float32)
         self._y_std = np.asarray(model.y_norm.std, np.float32)
+        self._kernel = _DecoderKernel(model.model.decoder, model.config.latent_dim, self._x_mean, self._x_std)
         self.last_note = ""
 
     @torch.inference_mode()
     def decode(self, condition: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
         """n raw decoded states (normalized coordinates) for one condition vector; one decoder call.
 
-        The condition is the same for all n rows, so its share of the first layer is computed once
-        (a 512-vector) instead of n times: the first layer becomes an (n x latent) product."""
-        cfg = self.loaded.config
+        Draws z ~ N(0, I) as ``rng.standard_normal((n, latent_dim), float32)`` (the only use of the
+        rng). The condition is the same for all n rows, so its share of the first layer is computed
+        once (a 512-vector) instead of n times; see ``_DecoderKernel`` for the rest."""
         y = torch.from_numpy(((condition - self._y_mean) / self._y_std).astype(np.float32))
-        z = torch.from_numpy(rng.standard_normal((n, cfg.latent_dim), dtype=np.float32))
-        first = self.loaded.model.decoder[0]
-        bias = torch.addmv(first.bias, first.weight[:, cfg.latent_dim:], y)
-        h = torch.addmm(bias, z, first.weight[:, :cfg.latent_dim].T)
-        x = self.loaded.model.decoder[1:](h) * self._x_std + self._x_mean
-        return x.numpy()
+        if self.loaded.model.condition is not None:  # a CNN over the grid: once per call, like layer 1
+            y = self.loaded.model.condition(y[None])[0]
+        z = torch.from_numpy(rng.standard_normal((n, self._kernel.latent_dim), dtype=np.float32))
+        return self._kernel.forward(y, z).numpy()
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
         d = problem.domain
-        condition = problem.condition()
+        condition = problem.condition(grid=self.grid)
         out, attempts, valid = [], 0, 0
         # Decode enough for n valid states in one call most of the time (a second decoder call
         # costs as much as the first); a fixed factor keeps the draw a function of the rng alone.
@@ -103,7 +198,8 @@ def load_learned_sampler(model_path, domain, name: str | None = None,
     slower than Halton). ``allow_other_map`` loads it anyway, with a note in ``last_note``.
     """
     loaded = load_checkpoint(model_path)
-    loaded.check_compatible(domain_kind(domain), feature_spec(x_dim=domain.dim))
+    # the occupancy grid's side is the model's choice; the rest of the layout must fit the domain
+    loaded.check_compatible(domain_kind(domain), feature_spec(grid=int(loaded.spec.get("grid", 10)), x_dim=domain.dim))
     sampler = LearnedSampler(loaded, name=name)
     fp = map_fingerprint(domain)
     if fp and loaded.map_fingerprint and fp != loaded.map_fingerprint:

@@ -9,9 +9,16 @@ than the Python A* on the 500-node roadmaps we plan on (see scripts/bench_core.p
 default. Selector: ``"path"`` checks all unchecked edges of the candidate in one vectorized call
 (LazySP's "expand" selector), ``"forward"`` only the first unchecked one, and ``"incident"``
 (default) does what "path" does and, when it finds invalid edges, also checks every unchecked edge
-at their endpoints in the same vectorized call. Collisions are spatially correlated, so this cuts
+at their endpoints in one further vectorized call. Collisions are spatially correlated, so this cuts
 LazySP's iterations on wall worlds ~7x (160 -> 23 on 500-node small-gap roadmaps, 29 -> 11 ms
 median; scripts/bench_core.py) while returning the same shortest path: it only checks more edges.
+``"incident2"`` widens that to every unchecked edge at the endpoints *and their neighbours* (two
+hops). That pays where an edge check is cheap next to an iteration (a C Dijkstra, two check calls
+of ~90 us fixed cost each, numpy bookkeeping: ~0.3 ms): on the 2D wall worlds (exact box test,
+~0.5 us an edge) it takes 16 -> 6 iterations and 4.6 -> 2.4 ms median per 500-node small-gap
+query (2x the edges checked); on occupancy grids (~15 us an edge) it is 4x slower
+(depot.yaml: 4.9 -> 21 ms). Measured with 40 queries each, min of 4 runs. The planner's
+``lazy_selector="auto"`` picks between the two by domain.
 """
 from __future__ import annotations
 
@@ -25,6 +32,9 @@ from scipy.sparse.csgraph import dijkstra
 
 from lego_core.graphs.roadmap import INVALID, UNKNOWN, VALID, Roadmap
 from lego_core.search.dijkstra import path_from_predecessors
+
+
+SELECTORS = ("path", "forward", "incident", "incident2")
 
 
 @dataclass
@@ -72,6 +82,26 @@ class _SymmetricCsr:
     def edges_of_path(self, path: np.ndarray) -> np.ndarray:
         return self.eid[np.searchsorted(self.key, path[:-1] * self.n + path[1:])]
 
+    def _entries(self, vertices: np.ndarray) -> np.ndarray:
+        """CSR positions of all entries in the rows of the given vertices."""
+        starts = self.indptr[vertices]
+        lens = self.indptr[vertices + 1] - starts
+        total = int(lens.sum())
+        # starts[k] .. starts[k] + lens[k] - 1 for every k, in one vectorized gather
+        return np.repeat(starts - np.cumsum(lens) + lens, lens) + np.arange(total)
+
+    def incident(self, vertices: np.ndarray, hops: int = 1) -> np.ndarray:
+        """Sorted ids of the edges at the given vertices (hops=2: and at their neighbours), each once."""
+        vertices = np.asarray(vertices, dtype=np.int64)
+        for _ in range(hops - 1):
+            near = np.zeros(self.n, dtype=bool)
+            near[vertices] = True
+            near[self.cols[self._entries(vertices)]] = True
+            vertices = np.flatnonzero(near)
+        mask = np.zeros(self.m, dtype=bool)
+        mask[self.eid[self._entries(vertices)]] = True
+        return np.flatnonzero(mask)
+
 
 def _astar(csr: _SymmetricCsr, weights: np.ndarray, vertices: np.ndarray, source: int, target: int):
     goal = vertices[target]
@@ -114,8 +144,8 @@ def lazy_shortest_path(roadmap: Roadmap, domain, source: int, target: int, *, in
     """
     if inner not in ("dijkstra", "astar"):
         raise ValueError(f"inner search must be 'dijkstra' or 'astar', got {inner!r}")
-    if selector not in ("path", "forward", "incident"):
-        raise ValueError(f"selector must be 'path', 'forward' or 'incident', got {selector!r}")
+    if selector not in SELECTORS:
+        raise ValueError(f"selector must be one of {', '.join(map(repr, SELECTORS))}, got {selector!r}")
     t0 = time.perf_counter()
     checked0 = roadmap.edges_checked
     weights = np.where(roadmap.status == INVALID, np.inf, roadmap.costs)
@@ -148,11 +178,10 @@ def lazy_shortest_path(roadmap: Roadmap, domain, source: int, target: int, *, in
         roadmap.check_edges(domain, to_check)
         collision_time += time.perf_counter() - tc
         bad = to_check[roadmap.status[to_check] == INVALID]
-        if selector == "incident" and len(bad):
+        if selector in ("incident", "incident2") and len(bad):
             # Collisions are spatially correlated (a wall blocks all edges across it): also check
-            # the unknown edges at the invalid edges' endpoints, in the same vectorized call.
-            ends = np.unique(roadmap.edges[bad].ravel())
-            near = np.unique(np.concatenate([csr.eid[csr.indptr[v]:csr.indptr[v + 1]] for v in ends]))
+            # the unknown edges at the invalid edges' endpoints (and their neighbours'), in one call.
+            near = csr.incident(np.unique(roadmap.edges[bad].ravel()), hops=2 if selector == "incident2" else 1)
             near = near[roadmap.status[near] == UNKNOWN]
             if len(near):
                 tc = time.perf_counter()

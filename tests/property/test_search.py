@@ -60,7 +60,7 @@ def test_lazysp_cost_equals_dijkstra_on_the_checked_graph(gap):
         si, gi = base.num_vertices - 2, base.num_vertices - 1
         _, want = eager_shortest_path(base.copy(), w, si, gi)
         for inner in ("dijkstra", "astar"):
-            for selector in ("path", "forward", "incident"):
+            for selector in ("path", "forward", "incident", "incident2"):
                 res = lazy_shortest_path(base.copy(), w, si, gi, inner=inner, selector=selector)
                 if np.isinf(want):
                     assert not res.success

@@ -265,3 +265,13 @@ def test_benchmark_400_lego_problems_within_10_minutes():
                           progress=False)
     assert ds.num_problems == 400
     assert time.perf_counter() - t0 <= 600
+
+
+def test_conditions_rederived_at_another_grid_match_the_domain(small_dataset):
+    ds = small_dataset
+    np.testing.assert_allclose(ds.conditions(10), ds.y, atol=1e-6)  # the stored condition, re-derived
+    y32 = ds.conditions(32)
+    assert y32.shape == (ds.num_rows, 4 + 1024)
+    p = int(ds.row_problem[0])
+    world = ds.world(int(ds.problem_world[p]))
+    np.testing.assert_allclose(y32[0], world.condition(ds.problem_start[p], ds.problem_goal[p], grid=32))

@@ -18,6 +18,33 @@ def test_halton_prefix_bounds_and_seed():
     assert len({tuple(c) for c in cells}) == 100
 
 
+def test_cached_halton_points_equal_a_fresh_engine():
+    """halton_points serves slices of a cached, growing sequence: bit-identical to a new engine."""
+    from scipy.stats import qmc
+
+    from lego_core.graphs import halton as halton_module
+
+    lo, hi = np.array([-2.0, 1.0]), np.array([3.0, 4.0])
+
+    def fresh(n, seed, skip=0):
+        engine = qmc.Halton(d=2, scramble=True, seed=np.random.default_rng(seed))
+        if skip:
+            engine.fast_forward(skip)
+        return qmc.scale(engine.random(n), lo, hi)
+
+    for n, skip in [(10, 0), (500, 0), (300, 1000), (2000, 0), (5, 3000), (1, 0)]:  # grows in steps
+        assert np.array_equal(halton_points(n, lo, hi, seed=11, skip=skip), fresh(n, 11, skip)), (n, skip)
+    past = halton_module._MAX_CACHED_POINTS  # past the cache's length: generated directly
+    assert np.array_equal(halton_points(3, lo, hi, seed=11, skip=past - 1), fresh(3, 11, past - 1))
+    out = halton_points(5, lo, hi, seed=11)
+    out[:] = 0.0  # the result is the caller's: writing to it does not touch the cache
+    assert np.array_equal(halton_points(5, lo, hi, seed=11), fresh(5, 11))
+    assert np.array_equal(halton_points(4, [0, 0, 0], [1, 2, 3], seed=11), qmc.scale(
+        qmc.Halton(d=3, scramble=True, seed=np.random.default_rng(11)).random(4), [0, 0, 0], [1, 2, 3]))
+    with pytest.raises(ValueError):
+        halton_points(3, [0.0, 1.0], [1.0, 1.0])
+
+
 def _brute_force_pairs(v, r):
     d = cdist(v, v)
     i, j = np.nonzero(np.triu(d <= r, k=1))
@@ -44,6 +71,26 @@ def test_add_vertices_matches_building_from_scratch():
     assert set(map(tuple, rm.edges.tolist())) == _brute_force_pairs(v, 0.15)
     assert rm.status[:5].tolist() == [1] * 5 and (rm.status[5:] == 0).all()
     assert (rm.kinds[200:] == VertexKind.SAMPLED).all() and (rm.kinds[:200] == VertexKind.HALTON).all()
+
+
+def test_add_vertices_against_a_kept_tree_with_per_point_kinds():
+    v = halton_points(400, [0, 0], [1, 1], seed=4)
+    extra = np.random.default_rng(0).random((60, 2))
+    extra[0] = v[3]  # coincident with an existing vertex
+    extra[1] = extra[2]  # and two new ones coincident with each other
+    plain = Roadmap.rdisc(v, 0.1)
+    kept = Roadmap.rdisc(v, 0.1)
+    kept.index_vertices()
+    kinds = np.array([VertexKind.SAMPLED] * 58 + [VertexKind.START, VertexKind.GOAL])
+    plain.add_vertices(extra, VertexKind.SAMPLED)
+    assert kept.add_vertices(extra, kinds).tolist() == list(range(400, 460))
+    want = _brute_force_pairs(np.vstack([v, extra]), 0.1)
+    assert set(map(tuple, plain.edges.tolist())) == want == set(map(tuple, kept.edges.tolist()))
+    assert (kept.edges[:, 0] < kept.edges[:, 1]).all() and len(kept.edges) == len(want)
+    assert kept.kinds[-2:].tolist() == [VertexKind.START, VertexKind.GOAL] and (kept.kinds[400:458] == 1).all()
+    more = np.random.default_rng(1).random((5, 2))  # the kept tree no longer covers every vertex
+    kept.add_vertices(more)
+    assert set(map(tuple, kept.edges.tolist())) == _brute_force_pairs(np.vstack([v, extra, more]), 0.1)
 
 
 def test_add_vertex_coincident_with_existing_vertex_gets_an_edge():

@@ -47,6 +47,24 @@ def test_cvae_learns_the_conditional_distribution(trained):
         assert abs(np.median(x[:, 0]) - 0.5) < 0.05 and abs(np.median(x[:, 1]) - p) < 0.06
 
 
+def test_d4_augmented_training_fits_on_the_mirrored_rows():
+    """All targets lie in [0.25, 0.75]^2 off-centre; with d4 the normalizer is fitted on the 8 images
+    of the training rows (mean at the square's centre) and held-out rows stay unaugmented."""
+    rng = np.random.default_rng(0)
+    n = 1500
+    y = rng.random((n, 104)).astype(np.float32)
+    y[:, 0:2] *= 0.3  # starts (and so targets) only in the lower-left part of the square
+    X = (y[:, 0:2] * 0.5 + 0.25).astype(np.float32)  # target = a fixed map of the start
+    cfg = CVAEConfig(hidden=(64, 64), max_epochs=30, patience=5, batch_size=256, seed=1, kl_weight=1e-3,
+                     augment="d4")
+    rows = np.arange(n)
+    res = train_cvae(X, y, rows[:1400], rows[1400:], cfg, progress=False)
+    assert np.all(X[:1400].mean(axis=0) < 0.4)
+    # the normalizer saw the 8 images: the x mean is the square's centre, the y mean too
+    assert np.allclose(res.x_norm.mean, 0.5, atol=0.02) and np.allclose(res.y_norm.mean[:4], 0.5, atol=0.02)
+    assert res.history[-1]["val_loss"] < res.history[0]["val_loss"]
+
+
 def test_checkpoint_roundtrip_and_safe_loading_errors(trained, tmp_path):
     path = tmp_path / "m.pt"
     save_checkpoint(path, trained.model, trained.x_norm, trained.y_norm, domain="2d", spec=feature_spec(),
@@ -124,6 +142,9 @@ def test_lego_train_cli_end_to_end(tmp_path):
     assert (tmp_path / "model.loss.png").stat().st_size > 5000
     loaded = load_checkpoint(out)
     assert loaded.domain == "2d" and loaded.config.hidden == (64, 64) and loaded.dataset["rows"] > 0
+    # 2D datasets train with the square's symmetries by default (auto -> d4), recorded in the model
+    assert loaded.config.augment == "d4" and log["model_config"]["augment"] == "d4"
+    assert "x8 by d4 symmetry" in p.stdout
     bad = subprocess.run([str(BIN / "lego-train"), "--dataset", str(tmp_path / "none.npz"), "--out",
                           str(tmp_path / "x.pt")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "lego-train:" in bad.stderr

@@ -1,5 +1,8 @@
 """Planner API: error codes, goal tolerance, anytime densification, determinism, concurrency."""
+import gc
 import threading
+import weakref
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -7,8 +10,11 @@ import pytest
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.domains.point2d import WallWorld, WorldConfig, generate_world
 from lego_core.errors import ErrorCode
+from lego_core.graphs import Roadmap, halton_points
 from lego_core.planner import Planner, PlannerConfig, shortcut_path
+from lego_core.problem import Problem
 from lego_core.samplers import make_classic_sampler
+from lego_core.search import eager_shortest_path
 
 
 def corridor_map():
@@ -148,6 +154,8 @@ def test_config_validation():
         PlannerConfig(sampler_ratio=1.5)
     with pytest.raises(ValueError, match="unknown planner config keys"):
         PlannerConfig.from_dict({"num_samples": 10, "bogus": 1})
+    with pytest.raises(ValueError, match="lazy_selector"):
+        PlannerConfig(lazy_selector="nearest")
 
 
 def test_malformed_maps_are_rejected_with_reasons():
@@ -182,3 +190,93 @@ def test_large_4000_by_4000_map():
     res = Planner(d, None, PlannerConfig(num_samples=500)).plan([10.0, 20.0], [190.0, 180.0])
     assert res.success, res.error_msg
     assert d.edges_valid(res.path[:-1], res.path[1:]).all()
+
+
+def _free_pairs(domain, k, rng, min_dist=0.5):
+    pairs = []
+    while len(pairs) < k:
+        p = domain.lower + rng.random((2, domain.dim)) * domain.extent
+        if domain.is_valid(p).all() and np.linalg.norm(p[0] - p[1]) >= min_dist:
+            pairs.append(p)
+    return pairs
+
+
+@pytest.mark.parametrize("sampler_name, ratio", [(None, 1.0), ("uniform", 0.3)])
+def test_fresh_planners_match_a_from_scratch_reference(sampler_name, ratio):
+    """The fast path (world-shared Halton graph, kept KD-tree, one add_vertices call, the "auto"
+    selector) against a reference built from scratch: the first valid Halton points + the sampler's
+    states + start + goal, one r-disc over all of them, every edge checked, Dijkstra."""
+    rng = np.random.default_rng(5)
+    cfg = PlannerConfig(num_samples=500, sampler_ratio=ratio, connection_radius=0.1, anytime=False, seed=3)
+    solved = 0
+    for ws in range(4):
+        w = generate_world(WorldConfig(gap="medium"), seed=ws)
+        sampler = make_classic_sampler(sampler_name) if sampler_name else None
+        for s, g in _free_pairs(w, 3, rng):
+            planner = Planner(w, sampler, cfg)  # fresh per problem, as the benchmark does
+            res = planner.plan(s, g, keep_roadmap=True)
+            n_s, n_h = planner._split(cfg.num_samples)
+            pts = halton_points(8 * n_h, w.lower, w.upper, seed=cfg.halton_seed)
+            parts = [pts[w.is_valid(pts)][:n_h]]
+            if n_s:
+                parts.append(planner.sampler.sample(Problem(w, s, g), n_s, planner._query_rng(s, g, None)).states)
+            vertices = np.vstack(parts + [s[None], g[None]])
+            assert np.array_equal(res.roadmap.vertices, vertices)
+            ref = Roadmap.rdisc(vertices, 0.1, cost_fn=w.edge_cost)
+            assert set(map(tuple, res.roadmap.edges.tolist())) == set(map(tuple, ref.edges.tolist()))
+            path, cost = eager_shortest_path(ref, w, len(vertices) - 2, len(vertices) - 1)
+            assert res.success == (path is not None)
+            if res.success:
+                solved += 1
+                assert res.stats["path_cost_roadmap"] == pytest.approx(cost, rel=1e-12)
+                assert np.array_equal(res.path, vertices[path])
+            # the other selectors agree
+            other = Planner(w, sampler, replace(cfg, lazy_selector="incident")).plan(s, g)
+            assert other.success == res.success and (not res.success or other.cost == pytest.approx(res.cost))
+    assert solved >= 4, solved
+
+
+def test_planners_on_one_domain_share_the_halton_graph_but_not_the_edge_cache():
+    from lego_core import planner as planner_module
+
+    w = generate_world(WorldConfig(gap="small"), seed=7)
+    cfg = PlannerConfig(num_samples=300, connection_radius=0.1, anytime=False)
+    s, g = _free_pairs(w, 1, np.random.default_rng(2))[0]
+    a = Planner(w, None, cfg).plan(s, g)
+    b = Planner(w, None, cfg).plan(s, g)
+    assert a.success == b.success and a.cost == b.cost
+    # a fresh planner checks its edges again (the benchmark's fresh planners compare fairly)
+    assert a.stats["edges_checked"] == b.stats["edges_checked"] > 0
+    wc = planner_module._world_cache(w)
+    assert len(wc.graphs) == 1
+    graph = next(iter(wc.graphs.values()))
+    assert not graph.vertices.flags.writeable and not graph.edges.flags.writeable
+    ref = weakref.ref(w)
+    del w, wc, graph
+    gc.collect()
+    assert ref() is None  # the cache does not keep a world alive
+
+
+def test_concurrent_fresh_planners_on_one_domain():
+    w = generate_world(WorldConfig(gap="small"), seed=8)
+    cfg = PlannerConfig(num_samples=300, sampler_ratio=0.5, connection_radius=0.1, anytime=False)
+    pairs = _free_pairs(w, 16, np.random.default_rng(4))
+    results = [None] * len(pairs)
+    barrier = threading.Barrier(4)
+
+    def work(k0):
+        barrier.wait()  # all threads race for the first build of the world's graph
+        for k in range(k0, len(pairs), 4):
+            results[k] = Planner(w, make_classic_sampler("uniform"), cfg).plan(*pairs[k])
+
+    threads = [threading.Thread(target=work, args=(k,)) for k in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    same_world = generate_world(WorldConfig(gap="small"), seed=8)  # another domain object: nothing shared
+    for got, p in zip(results, pairs):
+        want = Planner(same_world, make_classic_sampler("uniform"), cfg).plan(*p)
+        assert got.success == want.success and got.stats["edges_checked"] == want.stats["edges_checked"]
+        if got.success:
+            assert got.cost == want.cost and np.array_equal(got.path, want.path)

@@ -1,0 +1,135 @@
+"""The learned sampler's fast decoder path equals the model's own decoder."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from lego_core.domains.point2d import WorldConfig, generate_world
+from lego_core.model import CVAEConfig, save_checkpoint
+from lego_core.model.checkpoint import feature_spec
+from lego_core.model.cvae import CVAE, Normalizer
+from lego_core.problem import Problem
+from lego_core.samplers.learned import _DecoderKernel, load_learned_sampler
+
+ROOT = Path(__file__).resolve().parents[2]
+WORLD = generate_world(WorldConfig(gap="small"), seed=1)
+PROBLEM = Problem(WORLD, [0.05, 0.05], [0.95, 0.95])
+
+
+def reference_decode(loaded, condition, z):
+    """x_norm.inverse(model.decoder(cat([z, y_normalized]))), the plain nn.Module path."""
+    y = torch.from_numpy(loaded.y_norm.forward(condition).astype(np.float32)).expand(len(z), -1)
+    with torch.no_grad():
+        out = loaded.model.decoder(torch.cat([torch.from_numpy(z), y], dim=1)).numpy()
+    return loaded.x_norm.inverse(out)
+
+
+def random_model_path(tmp_path, hidden, seed=0):
+    torch.manual_seed(seed)
+    model = CVAE(CVAEConfig(hidden=hidden, seed=seed))
+    rng = np.random.default_rng(seed)
+    x_norm = Normalizer(rng.random(2).astype(np.float32), (0.2 + rng.random(2)).astype(np.float32))
+    y_norm = Normalizer(rng.random(104).astype(np.float32), (0.5 + rng.random(104)).astype(np.float32))
+    path = tmp_path / f"m{'_'.join(map(str, hidden))}.pt"
+    save_checkpoint(path, model, x_norm, y_norm, domain="2d", spec=feature_spec(), dataset={"scheme": "lego"},
+                    training={})
+    return path
+
+
+def model_paths(tmp_path):
+    paths = [random_model_path(tmp_path, (64, 64)), random_model_path(tmp_path, (32, 48, 16), seed=1)]
+    shipped = ROOT / "models" / "lego_2d.pt"
+    return paths + ([shipped] if shipped.is_file() else [])
+
+
+@pytest.mark.parametrize("n", [1, 7, 260])
+def test_fast_decode_matches_the_model_decoder(tmp_path, n):
+    cond = PROBLEM.condition()
+    for path in model_paths(tmp_path):
+        sampler = load_learned_sampler(path, WORLD)
+        z = np.random.default_rng(5).standard_normal((n, 3), dtype=np.float32)
+        slow = reference_decode(sampler.loaded, cond, z)
+        fast = sampler.decode(cond, n, np.random.default_rng(5))  # draws the same z from the same rng
+        assert fast.shape == (n, 2) and fast.dtype == np.float32
+        assert np.allclose(fast, slow, atol=1e-5), (path, np.abs(fast - slow).max())
+        # the addmm fallback (used where oneDNN is unavailable) agrees too
+        loaded = sampler.loaded
+        plain = _DecoderKernel(loaded.model.decoder, loaded.config.latent_dim, sampler._x_mean, sampler._x_std,
+                               use_onednn=False)
+        assert plain.packed is None
+        y = torch.from_numpy(((cond - sampler._y_mean) / sampler._y_std).astype(np.float32))
+        with torch.inference_mode():
+            assert np.allclose(plain.forward(y, torch.from_numpy(z)).numpy(), slow, atol=1e-5)
+
+
+def test_fast_decode_generic_fallback_for_other_decoder_shapes(tmp_path):
+    sampler = load_learned_sampler(random_model_path(tmp_path, (64, 64)), WORLD)
+    loaded = sampler.loaded
+    loaded.model.decoder[1] = torch.nn.Tanh()  # not Linear/ReLU alternating: the generic path
+    kernel = _DecoderKernel(loaded.model.decoder, 3, sampler._x_mean, sampler._x_std)
+    assert kernel.generic
+    z = np.random.default_rng(2).standard_normal((9, 3), dtype=np.float32)
+    cond = PROBLEM.condition()
+    y = torch.from_numpy(((cond - sampler._y_mean) / sampler._y_std).astype(np.float32))
+    with torch.inference_mode():
+        out = kernel.forward(y, torch.from_numpy(z)).numpy()
+    assert np.allclose(out, reference_decode(loaded, cond, z), atol=1e-5)
+
+
+def test_sample_is_deterministic_in_the_rng_and_counts_rejections(tmp_path):
+    sampler = load_learned_sampler(model_paths(tmp_path)[-1], WORLD)
+    a = sampler.sample(PROBLEM, 200, np.random.default_rng(3))
+    b = sampler.sample(PROBLEM, 200, np.random.default_rng(3))
+    assert np.array_equal(a.states, b.states) and a.attempts == b.attempts
+    assert WORLD.is_valid(a.states).all()
+    assert a.attempts == len(a.states) + a.rejected
+    # the first decoder batch is ceil(oversample * n) rows drawn first from the rng
+    raw = sampler.decode(PROBLEM.condition(), int(np.ceil(sampler.oversample * 200)), np.random.default_rng(3))
+    first = WORLD.denormalize(raw.astype(np.float64))
+    first = first[WORLD.is_valid(first)]
+    k = min(len(first), len(a.states))
+    assert np.array_equal(a.states[:k], first[:k])
+
+
+def test_conv_condition_model_samples_like_its_decoder(tmp_path):
+    """A model with a CNN over a 32x32 grid: the sampler computes the grid's features once per call and
+    gives what model.decode gives for the same z; the checkpoint's grid decides the domain's condition."""
+    torch.manual_seed(0)
+    cfg = CVAEConfig(hidden=(64, 64), y_dim=4 + 32 * 32, condition_encoder="conv")
+    model = CVAE(cfg).eval()
+    x_norm = Normalizer(np.full(2, 0.5, np.float32), np.full(2, 0.3, np.float32))
+    y_norm = Normalizer(np.zeros(4 + 1024, np.float32), np.ones(4 + 1024, np.float32))
+    path = tmp_path / "conv.pt"
+    save_checkpoint(path, model, x_norm, y_norm, domain="2d", spec=feature_spec(grid=32), dataset={"scheme": "lego"},
+                    training={})
+    sampler = load_learned_sampler(path, WORLD)
+    assert sampler.grid == 32
+    condition = PROBLEM.condition(grid=32)
+    assert condition.shape == (4 + 1024,)
+    z = np.random.default_rng(4).standard_normal((50, cfg.latent_dim), dtype=np.float32)
+    with torch.no_grad():
+        y = torch.from_numpy(condition).expand(50, -1)
+        expected = x_norm.inverse(model.decode(torch.from_numpy(z), y).numpy())
+    got = sampler.decode(condition, 50, _FixedNormal(z))
+    np.testing.assert_allclose(got, expected, atol=1e-5)
+    res = sampler.sample(PROBLEM, 40, np.random.default_rng(0))
+    assert len(res.states) > 0 and WORLD.is_valid(res.states).all()
+
+
+class _FixedNormal:
+    """An rng stand-in whose standard_normal returns the given rows."""
+
+    def __init__(self, z):
+        self.z = z
+
+    def standard_normal(self, shape, dtype=np.float32):
+        assert tuple(shape) == self.z.shape
+        return self.z
+
+
+def test_conv_encoder_rejects_a_non_square_condition():
+    with pytest.raises(ValueError, match="square grid"):
+        CVAEConfig(y_dim=4 + 50, condition_encoder="conv")
+    with pytest.raises(ValueError, match="condition_encoder"):
+        CVAEConfig(condition_encoder="transformer")
