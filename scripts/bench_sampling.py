@@ -84,12 +84,13 @@ def bench_threads(samplers: dict, problems, n: int, reps: int, warmup: int, seed
     times = {name: {k: [] for k in ("sample", "decode", "denorm", "valid")} for name in names}
     attempts = {name: [] for name in names}
     states = {name: {} for name in names}
-    conds = [p.condition() for p in problems]
+    # each model's condition (the occupancy grid's side is the checkpoint's; older samplers: 10)
+    conds = {name: [p.condition(grid=getattr(s, "grid", 10)) for p in problems] for name, s in samplers.items()}
 
     def one(name, rep, timed):
         s = samplers[name]
         i = rep % len(problems)
-        problem, cond, d = problems[i], conds[i], problems[i].domain
+        problem, cond, d = problems[i], conds[name][i], problems[i].domain
         batch = int(np.ceil(s.oversample * n))
         rng = np.random.default_rng([seed, rep])
         t0 = time.perf_counter()
@@ -184,7 +185,8 @@ def main(argv=None) -> int:
                   f"{row['denorm']['median_ms']:>7.3f} {row['valid']['median_ms']:>7.3f} "
                   f"{row['other']['median_ms']:>7.3f} {row['mean_attempts']:>8.1f}")
         if "mismatching_reps" in by:
-            print(f"{'':>7} states differing from the baseline (allclose 1e-5): {by['mismatching_reps']} of {args.reps}")
+            print(f"{'':>7} states differing from the baseline (allclose 1e-5): "
+                  f"{by['mismatching_reps']} of {args.reps}")
     if args.json:
         Path(args.json).parent.mkdir(parents=True, exist_ok=True)
         Path(args.json).write_text(json.dumps(results, indent=2))

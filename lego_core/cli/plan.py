@@ -2,6 +2,11 @@
 
   lego-plan --map maps/depot.yaml --start 2 2 --goal 25 12 --png out.png --json out.json
 
+The default sampler is ``lego``: the shipped model for the world (``models/lego_2d.pt`` for the
+generated wall worlds, ``models/lego_depot.pt`` for a map: a map model only serves the map it was
+trained on) makes 30 % of the roadmap, Halton the rest. When the model is missing or does not fit
+the world, the query runs with Halton sampling and the reason is printed (like the ROS node).
+
 Exit code 0 on success, 1 when planning failed (the JSON says why), 2 on bad arguments or files.
 """
 from __future__ import annotations
@@ -17,7 +22,14 @@ from lego_core.domains.map_files import MapFileError
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.domains.point2d import WorldConfig, generate_world
 from lego_core.planner import Planner, PlannerConfig
-from lego_core.samplers.classic import CLASSIC_SAMPLERS, make_classic_sampler
+from lego_core.samplers.classic import CLASSIC_SAMPLERS, HaltonSampler, make_classic_sampler
+
+LEARNED_SAMPLERS = ("lego", "sp", "bottleneck", "diverse")
+PROJECT_ROOT = Path(__file__).resolve().parents[2]
+
+
+def default_model(sampler: str, on_map: bool) -> Path:
+    return PROJECT_ROOT / "models" / (f"{sampler}_depot.pt" if on_map else f"{sampler}_2d.pt")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -32,7 +44,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--robot-radius", type=float, default=0.0, help="metres; obstacles are inflated by it")
     p.add_argument("--occupied-threshold", type=int, default=65, help="cells >= this are obstacles (0..100)")
     p.add_argument("--allow-unknown", action="store_true", help="treat unknown (-1) cells as free")
-    p.add_argument("--sampler", default="halton", choices=sorted(CLASSIC_SAMPLERS))
+    p.add_argument("--sampler", default="lego", choices=[*LEARNED_SAMPLERS, *sorted(CLASSIC_SAMPLERS)],
+                   help="a learned sampler (CVAE checkpoint, --model) or a classic one")
+    p.add_argument("--model", type=Path, default=None,
+                   help="checkpoint of a learned sampler (default: models/<sampler>_2d.pt for --world-seed, "
+                        "models/<sampler>_depot.pt for --map)")
+    p.add_argument("--learned-ratio", type=float, default=0.3,
+                   help="share of the roadmap from a learned sampler (the rest: Halton)")
     p.add_argument("--num-samples", type=int, default=PlannerConfig.num_samples)
     p.add_argument("--radius", type=float, default=None, help="r-disc connection radius (default: PRM* radius)")
     p.add_argument("--timeout", type=float, default=PlannerConfig.timeout, help="seconds")
@@ -54,16 +72,33 @@ def main(argv=None) -> int:
                                                        allow_unknown=args.allow_unknown)
         else:
             domain = generate_world(WorldConfig(gap=args.gap), seed=args.world_seed)
+        learned = args.sampler in LEARNED_SAMPLERS
         config = PlannerConfig(num_samples=args.num_samples, connection_radius=args.radius, timeout=args.timeout,
+                               sampler_ratio=args.learned_ratio if learned else 1.0,
                                anytime=not args.no_anytime, goal_tolerance=args.goal_tolerance,
                                shortcut=args.shortcut, seed=args.seed)
     except (MapFileError, ValueError) as exc:
         print(f"lego-plan: {exc}", file=sys.stderr)
         return 2
-    planner = Planner(domain, make_classic_sampler(args.sampler), config)
+    sampler_label = args.sampler
+    if learned:
+        from lego_core.model.checkpoint import CheckpointError
+        from lego_core.samplers.learned import load_learned_sampler
+
+        path = args.model or default_model(args.sampler, args.map is not None)
+        try:
+            sampler = load_learned_sampler(path, domain, name=args.sampler)
+        except CheckpointError as exc:
+            print(f"lego-plan: {exc}; falling back to Halton sampling", file=sys.stderr)
+            sampler, sampler_label = HaltonSampler(), "halton(fallback)"
+            config = PlannerConfig(**{**config.to_dict(), "sampler_ratio": 1.0})
+    else:
+        sampler = make_classic_sampler(args.sampler)
+    planner = Planner(domain, sampler, config)
     result = planner.plan(np.array(args.start), np.array(args.goal), keep_roadmap=args.png is not None)
     out = result.to_json()
-    summary = (f"success: {result.success}  code: {int(result.error_code)} {result.error_code.name}"
+    out["sampler"] = sampler_label
+    summary = (f"sampler: {sampler_label}\nsuccess: {result.success}  code: {int(result.error_code)} {result.error_code.name}"
                + (f"  ({result.error_msg})" if result.error_msg else "")
                + f"\ncost: {result.cost:.4g}  waypoints: {len(result.path)}  time: {result.planning_time_s * 1e3:.1f} ms"
                + f"\nroadmap: {result.stats.get('num_nodes', 0)} nodes, {result.stats.get('num_edges', 0)} edges, "
@@ -77,7 +112,7 @@ def main(argv=None) -> int:
         from lego_core.viz import save_plan_png
 
         args.png.parent.mkdir(parents=True, exist_ok=True)
-        save_plan_png(domain, result, args.png, title=f"lego-plan: {args.sampler}, {result.error_code.name}, "
+        save_plan_png(domain, result, args.png, title=f"lego-plan: {sampler_label}, {result.error_code.name}, "
                                                        f"cost {result.cost:.3g}")
         print(f"wrote {args.png}")
     return 0 if result.success else 1

@@ -8,6 +8,15 @@ outside the bounds or in collision are *resampled*: the sampler decodes further 
 the observed yield) until N are valid or ``max_rounds`` is reached; the count of rejected states is
 reported (``SampleResult.rejected``). If a model proposes almost nothing valid for a problem, the
 caller gets fewer than N states and the sparse Halton part of the roadmap carries the query.
+
+Speed (``scripts/bench_sampling.py``; 2-core AMD EPYC dev box, lego_2d.pt, idle machine): one
+``sample(problem, 200, rng)`` takes ~0.9 ms with 1 torch thread and ~0.5 ms with 2 (the decoder
+call is ~0.77 / ~0.43 ms of it, the validity check ~0.05 ms). Threads: this module does not change
+torch's thread settings. Two threads only pay off while the second core is free: when another
+process keeps a core busy, the OpenMP worker shares a core with the caller and every parallel
+region waits for a scheduler tick (measured ~24 ms per ``sample`` call instead of 0.5 ms). A
+process that shares the machine (``lego-bench``, planning beside dataset generation or training)
+should call ``torch.set_num_threads(1)`` once at start-up, as ``lego-bench`` does.
 """
 from __future__ import annotations
 

@@ -27,6 +27,24 @@ def test_plan_on_a_map_writes_json_and_png(tmp_path):
     assert "success: True" in p.stdout
 
 
+def test_learned_sampler_is_the_default_and_falls_back_with_a_reason(tmp_path):
+    # a wall world: the shipped 2D LEGO model plans
+    p = run("--world-seed", 3, "--gap", "small", "--start", 0.1, 0.1, "--goal", 0.9, 0.9, "--json", tmp_path / "a.json")
+    out = json.loads((tmp_path / "a.json").read_text())
+    assert out["sampler"] == "lego" and "sampler: lego" in p.stdout
+    assert p.returncode == (0 if out["success"] else 1)
+    assert out["stats"]["num_learned_nodes"] == 150 and out["stats"]["sampler"] == "lego"
+    # the depot model on another map: refused, Halton plans, and stderr says why
+    p = run("--map", ROOT / "maps" / "tb3_sandbox.yaml", "--start", -1.5, -0.5, "--goal", 1.5, 0.5,
+            "--json", tmp_path / "b.json")
+    out = json.loads((tmp_path / "b.json").read_text())
+    assert out["sampler"] == "halton(fallback)"
+    assert "trained on another map" in p.stderr and "falling back to Halton" in p.stderr
+    # a model file that is not there
+    p = run("--world-seed", 3, "--start", 0.1, 0.1, "--goal", 0.9, 0.9, "--model", tmp_path / "none.pt")
+    assert "model file not found" in p.stderr and "sampler: halton(fallback)" in p.stdout
+
+
 def test_plan_errors_have_codes_and_exit_1(tmp_path):
     p = run("--map", ROOT / "maps" / "depot.yaml", "--start", -5, 2, "--goal", 25, 12, "--json", tmp_path / "e.json")
     assert p.returncode == 1

@@ -18,10 +18,11 @@ PROBLEM = Problem(WORLD, [0.05, 0.05], [0.95, 0.95])
 
 
 def reference_decode(loaded, condition, z):
-    """x_norm.inverse(model.decoder(cat([z, y_normalized]))), the plain nn.Module path."""
+    """x_norm.inverse(model.decoder(cat([z, y_normalized]))), the plain nn.Module path (for a model
+    with a CNN condition encoder the decoder sees the encoder's features of y instead of y)."""
     y = torch.from_numpy(loaded.y_norm.forward(condition).astype(np.float32)).expand(len(z), -1)
     with torch.no_grad():
-        out = loaded.model.decoder(torch.cat([torch.from_numpy(z), y], dim=1)).numpy()
+        out = loaded.model.decoder(torch.cat([torch.from_numpy(z), loaded.model.features(y)], dim=1)).numpy()
     return loaded.x_norm.inverse(out)
 
 
@@ -38,16 +39,18 @@ def random_model_path(tmp_path, hidden, seed=0):
 
 
 def model_paths(tmp_path):
-    paths = [random_model_path(tmp_path, (64, 64)), random_model_path(tmp_path, (32, 48, 16), seed=1)]
+    # the flat-condition 512-512 decoder of the planner's 2D models, two other shapes, the shipped model
+    paths = [random_model_path(tmp_path, (512, 512), seed=2), random_model_path(tmp_path, (64, 64)),
+             random_model_path(tmp_path, (32, 48, 16), seed=1)]
     shipped = ROOT / "models" / "lego_2d.pt"
     return paths + ([shipped] if shipped.is_file() else [])
 
 
 @pytest.mark.parametrize("n", [1, 7, 260])
 def test_fast_decode_matches_the_model_decoder(tmp_path, n):
-    cond = PROBLEM.condition()
     for path in model_paths(tmp_path):
         sampler = load_learned_sampler(path, WORLD)
+        cond = PROBLEM.condition(grid=sampler.grid)
         z = np.random.default_rng(5).standard_normal((n, 3), dtype=np.float32)
         slow = reference_decode(sampler.loaded, cond, z)
         fast = sampler.decode(cond, n, np.random.default_rng(5))  # draws the same z from the same rng
@@ -60,7 +63,8 @@ def test_fast_decode_matches_the_model_decoder(tmp_path, n):
         assert plain.packed is None
         y = torch.from_numpy(((cond - sampler._y_mean) / sampler._y_std).astype(np.float32))
         with torch.inference_mode():
-            assert np.allclose(plain.forward(y, torch.from_numpy(z)).numpy(), slow, atol=1e-5)
+            features = loaded.model.features(y[None])[0]
+            assert np.allclose(plain.forward(features, torch.from_numpy(z)).numpy(), slow, atol=1e-5)
 
 
 def test_fast_decode_generic_fallback_for_other_decoder_shapes(tmp_path):
@@ -85,7 +89,8 @@ def test_sample_is_deterministic_in_the_rng_and_counts_rejections(tmp_path):
     assert WORLD.is_valid(a.states).all()
     assert a.attempts == len(a.states) + a.rejected
     # the first decoder batch is ceil(oversample * n) rows drawn first from the rng
-    raw = sampler.decode(PROBLEM.condition(), int(np.ceil(sampler.oversample * 200)), np.random.default_rng(3))
+    raw = sampler.decode(PROBLEM.condition(grid=sampler.grid), int(np.ceil(sampler.oversample * 200)),
+                         np.random.default_rng(3))
     first = WORLD.denormalize(raw.astype(np.float64))
     first = first[WORLD.is_valid(first)]
     k = min(len(first), len(a.states))
