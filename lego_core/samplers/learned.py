@@ -9,16 +9,23 @@ the observed yield) until N are valid or ``max_rounds`` is reached; the count of
 reported (``SampleResult.rejected``). If a model proposes almost nothing valid for a problem, the
 caller gets fewer than N states and the sparse Halton part of the roadmap carries the query.
 
-Speed (``scripts/bench_sampling.py``; 2-core AMD EPYC dev box, lego_2d.pt, idle machine): one
-``sample(problem, 200, rng)`` takes ~0.9 ms with 1 torch thread and ~0.5 ms with 2 (the decoder
-call is ~0.77 / ~0.43 ms of it, the validity check ~0.05 ms). Threads: this module does not change
-torch's thread settings. Two threads only pay off while the second core is free: when another
-process keeps a core busy, the OpenMP worker shares a core with the caller and every parallel
-region waits for a scheduler tick (measured ~24 ms per ``sample`` call instead of 0.5 ms). A
-process that shares the machine (``lego-bench``, planning beside dataset generation or training)
-should call ``torch.set_num_threads(1)`` once at start-up, as ``lego-bench`` does.
+Speed (``scripts/bench_sampling.py``, median, 2-core AMD EPYC dev box, idle machine): one
+``sample(problem, 200, rng)`` with a flat-condition 512-512 decoder takes ~0.83 ms with 1 torch
+thread and ~0.49 ms with 2 (the decoder call ~0.72 / ~0.41 ms of it, the validity check ~0.05 ms;
+before ``_DecoderKernel``: 1.77 / 1.01 ms); the shipped CNN-condition models add the CNN, run once
+per call (~0.96 / ~0.63 ms in all).
+
+Threads: this module does not change torch's thread settings. Two threads only pay off while the
+second core is free: when another process keeps a core busy, the OpenMP worker shares a core with
+the caller and every parallel region waits for a scheduler tick (measured ~24 ms per ``sample``
+call instead of 0.5 ms). A process that shares the machine (``lego-bench``, planning beside
+dataset generation or training) should call ``torch.set_num_threads(1)`` once at start-up, as
+``lego-bench`` does.
 """
 from __future__ import annotations
+
+import threading
+import weakref
 
 import numpy as np
 import torch
@@ -72,8 +79,8 @@ class _DecoderKernel:
       * the output de-standardization (x * std + mean) is folded into the last layer;
       * not kept: preallocated ``out=`` buffers (no measurable gain, and they would need to be
         per thread: ``Planner`` is thread-safe); dropping first-layer units that are zero for the
-        whole batch (~19% of 512 here) - the column gather costs what the smaller product saves
-        once the product runs in oneDNN; numpy's OpenBLAS (1.27 ms, AVX2).
+        whole batch (~19% of 512 here): exact, but the gathers and the unpacked weight made the
+        decode slower (1.23 vs 0.92 ms, interleaved); numpy's OpenBLAS (1.27 ms, AVX2).
     """
 
     def __init__(self, decoder: nn.Sequential, latent_dim: int, x_mean: torch.Tensor, x_std: torch.Tensor,
@@ -159,19 +166,40 @@ class LearnedSampler(Sampler):
         self._y_std = np.asarray(model.y_norm.std, np.float32)
         self._kernel = _DecoderKernel(model.model.decoder, model.config.latent_dim, self._x_mean, self._x_std)
         self.last_note = ""
+        # CNN features of each world's occupancy grid (worlds are immutable; a robot plans many
+        # queries on one map). Weak keys: a world that is gone takes its entry with it.
+        self._grid_features: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._grid_lock = threading.Lock()
 
     @torch.inference_mode()
-    def decode(self, condition: np.ndarray, n: int, rng: np.random.Generator) -> np.ndarray:
+    def decode(self, condition: np.ndarray, n: int, rng: np.random.Generator, domain=None) -> np.ndarray:
         """n raw decoded states (normalized coordinates) for one condition vector; one decoder call.
 
         Draws z ~ N(0, I) as ``rng.standard_normal((n, latent_dim), float32)`` (the only use of the
         rng). The condition is the same for all n rows, so its share of the first layer is computed
-        once (a 512-vector) instead of n times; see ``_DecoderKernel`` for the rest."""
+        once (a 512-vector) instead of n times; see ``_DecoderKernel`` for the rest. With a CNN
+        condition encoder and ``domain`` given, the grid's CNN features are computed once per world
+        (cached; the condition's grid must then be that domain's)."""
         y = torch.from_numpy(((condition - self._y_mean) / self._y_std).astype(np.float32))
-        if self.loaded.model.condition is not None:  # a CNN over the grid: once per call, like layer 1
-            y = self.loaded.model.condition(y[None])[0]
+        cnn = self.loaded.model.condition
+        if cnn is not None:
+            y = self._features(cnn, y, domain)
         z = torch.from_numpy(rng.standard_normal((n, self._kernel.latent_dim), dtype=np.float32))
         return self._kernel.forward(y, z).numpy()
+
+    def _features(self, cnn, y: torch.Tensor, domain) -> torch.Tensor:
+        """start/goal + the CNN features of the grid (measured: the CNN is ~0.15 ms of a 0.96 ms
+        sample(200) on an idle core; the first query on a new world also builds its raster)."""
+        if domain is None:
+            return cnn(y[None])[0]
+        with self._grid_lock:
+            feats = self._grid_features.get(domain)
+        if feats is None:
+            occ = y[cnn.head:].reshape(1, 1, cnn.grid, cnn.grid)
+            feats = cnn.net(occ)[0]
+            with self._grid_lock:
+                self._grid_features[domain] = feats
+        return torch.cat([y[:cnn.head], feats])
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
         d = problem.domain
@@ -181,7 +209,7 @@ class LearnedSampler(Sampler):
         # costs as much as the first); a fixed factor keeps the draw a function of the rng alone.
         batch = int(np.ceil(self.oversample * n))
         for _ in range(self.max_rounds):
-            states = d.denormalize(self.decode(condition, batch, rng).astype(np.float64))
+            states = d.denormalize(self.decode(condition, batch, rng, domain=d).astype(np.float64))
             ok = d.is_valid(states)
             attempts += batch
             out.append(states[ok])

@@ -87,3 +87,36 @@ def test_block_fraction():
     frac = BlockedGrid(blocked, 0.1).block_fraction(10)
     assert frac.shape == (10, 10)
     assert frac[:5, :5].min() == 1.0 and frac[5:, :].max() == 0.0 and frac[:, 5:].max() == 0.0
+
+
+def _masked_slab_reference(a, b, boxes):
+    """The explicit Liang-Barsky test with a masked 'no motion on this axis' case (the old code)."""
+    hit = np.zeros(len(a), dtype=bool)
+    lo, hi = boxes[:, :2], boxes[:, 2:]
+    with np.errstate(divide="ignore", invalid="ignore"):
+        p = a[:, None, :]
+        d = b[:, None, :] - p
+        t1, t2 = (lo[None] - p) / d, (hi[None] - p) / d
+        tmin, tmax = np.minimum(t1, t2), np.maximum(t1, t2)
+        still = d == 0.0
+        inside = (p >= lo[None]) & (p <= hi[None])
+        tmin = np.where(still, np.where(inside, -np.inf, np.inf), tmin)
+        tmax = np.where(still, np.where(inside, np.inf, -np.inf), tmax)
+        hit[:] = (np.maximum(tmin.max(axis=2), 0.0) <= np.minimum(tmax.min(axis=2), 1.0)).any(axis=1)
+    return hit
+
+
+def test_segment_test_equals_the_masked_reference_on_degenerate_segments():
+    rng = np.random.default_rng(7)
+    boxes = np.array([[0.2, 0.0, 0.23, 0.55], [0.2, 0.57, 0.23, 1.0], [0.5, 0.5, 0.6, 0.6]])
+    m = 4000
+    a = rng.random((m, 2))
+    b = a + rng.normal(0, 0.08, (m, 2))
+    b[:400, 0] = a[:400, 0]  # vertical
+    b[400:800, 1] = a[400:800, 1]  # horizontal
+    b[800:1000] = a[800:1000]  # points
+    a[1000:1300, 0] = b[1000:1300, 0] = 0.2  # along a box face
+    a[1300:1400, 1] = b[1300:1400, 1] = 0.55  # along a box's top edge
+    a[1400:1500] = [0.2, 0.55]  # from a corner
+    b[1500:1600, 0] = a[1500:1600, 0] + 1e-310  # subnormal motion
+    assert np.array_equal(segments_hit_boxes(a, b, boxes), _masked_slab_reference(a, b, boxes))

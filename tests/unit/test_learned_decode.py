@@ -138,3 +138,28 @@ def test_conv_encoder_rejects_a_non_square_condition():
         CVAEConfig(y_dim=4 + 50, condition_encoder="conv")
     with pytest.raises(ValueError, match="condition_encoder"):
         CVAEConfig(condition_encoder="transformer")
+
+
+def test_grid_features_are_cached_per_world_and_change_nothing(tmp_path):
+    torch.manual_seed(1)
+    cfg = CVAEConfig(hidden=(32, 32), y_dim=4 + 32 * 32, condition_encoder="conv")
+    model = CVAE(cfg).eval()
+    norm_x = Normalizer(np.full(2, 0.5, np.float32), np.full(2, 0.3, np.float32))
+    norm_y = Normalizer(np.zeros(4 + 1024, np.float32), np.ones(4 + 1024, np.float32))
+    path = tmp_path / "conv.pt"
+    save_checkpoint(path, model, norm_x, norm_y, domain="2d", spec=feature_spec(grid=32), dataset={}, training={})
+    sampler = load_learned_sampler(path, WORLD)
+    other = generate_world(WorldConfig(gap="large"), seed=9)
+    for world in (WORLD, other):
+        c = world.condition([0.05, 0.05], [0.95, 0.95], grid=32)
+        plain = sampler.decode(c, 30, np.random.default_rng(2))
+        cached_first = sampler.decode(c, 30, np.random.default_rng(2), domain=world)
+        cached_again = sampler.decode(c, 30, np.random.default_rng(2), domain=world)
+        np.testing.assert_allclose(cached_first, plain, atol=1e-5)
+        np.testing.assert_array_equal(cached_again, cached_first)
+    assert len(sampler._grid_features) == 2
+    # the same start/goal on two worlds: the cache does not mix them up
+    c1 = WORLD.condition([0.05, 0.05], [0.95, 0.95], grid=32)
+    c2 = other.condition([0.05, 0.05], [0.95, 0.95], grid=32)
+    assert not np.allclose(sampler.decode(c1, 5, np.random.default_rng(0), domain=WORLD),
+                           sampler.decode(c2, 5, np.random.default_rng(0), domain=other))
