@@ -1,8 +1,10 @@
 """A conditional VAE over roadmap nodes (Ichter et al. 2018; LEGO, Kumar et al. 2019).
 
 x: a target node in the domain's normalized coordinates; y: the problem's condition vector
-(normalized start, normalized goal, 10x10 occupancy). Encoder q(z | x, y) and decoder p(x | z, y)
-are MLPs (default two hidden layers of 512 ReLU units); the loss per sample is
+(normalized start, normalized goal, g x g occupancy; g = 10 as in the paper, 32 for the shipped 2D
+models). Encoder q(z | x, y) and decoder p(x | z, y) are MLPs (default two hidden layers of 512
+ReLU units); with ``condition_encoder="conv"`` both see start, goal and a small CNN's features of
+the grid instead of the raw grid (one CNN, shared by encoder and decoder). The loss per sample is
   || x - x_hat ||^2 + kl_weight * KL(q(z | x, y) || N(0, I)),
 on standardized x and y (the statistics travel in the checkpoint). At planning time z ~ N(0, I) and
 one batched decoder call yields all N nodes.
