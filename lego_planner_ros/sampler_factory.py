@@ -2,7 +2,7 @@
 
 Learned samplers (``lego``, ``sp``) come from ``lego_core.samplers.learned.load_learned_sampler(model_path,
 domain)``, which conditions the CVAE on the map as the model expects (start/goal in the map's
-normalized frame, 10x10 occupancy) and raises with a clear message when the model is missing or
+normalized frame, the occupancy grid of the size in its checkpoint) and raises with a clear message when the model is missing or
 unsuitable (including a model trained on another map). When that fails the node falls back
 to Halton sampling, and ``make_sampler`` says why in its note; the node logs the note once and
 reports ``halton(fallback)`` as the sampler in every PlanStats.

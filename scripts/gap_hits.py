@@ -4,8 +4,8 @@
       --gap small --problems 100 [--n 150] [--within 0.03]
 
 For each test problem (lego-bench's test worlds and problems), draw n states from each sampler and
-report the mean share within ``within`` of any gap centre of the world, and the share of problems
-where at least 3 states lie within it of a gap the dense shortest path goes through. Halton (the
+report the mean share within ``within`` of any gap centre of the world, and the share of the
+world's gaps (any gap, not only the one a path takes) with at least 3 states within it. Halton (the
 first n valid points of the world's sequence) and uniform are the reference rows.
 """
 from __future__ import annotations

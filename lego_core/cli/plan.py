@@ -88,6 +88,8 @@ def main(argv=None) -> int:
         path = args.model or default_model(args.sampler, args.map is not None)
         try:
             sampler = load_learned_sampler(path, domain, name=args.sampler)
+            if sampler.last_note:
+                print(f"lego-plan: note: {sampler.last_note}", file=sys.stderr)
         except CheckpointError as exc:
             print(f"lego-plan: {exc}; falling back to Halton sampling", file=sys.stderr)
             sampler, sampler_label = HaltonSampler(), "halton(fallback)"

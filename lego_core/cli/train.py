@@ -126,7 +126,11 @@ def main(argv=None) -> int:
             return 2
         grid = args.condition_grid
         print(f"re-deriving the conditions with a {grid}x{grid} occupancy grid from the dataset's worlds")
-        y = ds.conditions(grid)
+        try:
+            y = ds.conditions(grid)
+        except DatasetError as exc:
+            print(f"lego-train: {args.dataset}: {exc}", file=sys.stderr)
+            return 2
     try:
         config = CVAEConfig(x_dim=ds.dim, y_dim=y.shape[1], latent_dim=args.latent, hidden=tuple(args.hidden),
                             kl_weight=args.kl_weight, learning_rate=args.lr, batch_size=args.batch_size,

@@ -133,7 +133,12 @@ class Dataset:
 
     def conditions(self, grid: int) -> np.ndarray:
         """(N, c') conditions of every row with a ``grid`` x ``grid`` occupancy, re-derived from the
-        recorded worlds, starts and goals (``y`` holds the 10x10 condition made at generation)."""
+        recorded worlds, starts and goals (``y`` holds the 10x10 condition made at generation).
+
+        Each rebuilt world is checked first: its condition at the stored grid must equal the stored
+        one, or DatasetError (a world generator that changed since the dataset was made, e.g. a
+        dataset without recorded gap widths made before they changed, rebuilds other worlds)."""
+        stored_grid = int(round((self.condition_dim - 2 * self.dim) ** 0.5))
         out = np.empty((self.num_rows, 2 * self.dim + grid * grid), dtype=np.float32)
         worlds: dict[int, object] = {}
         for p in range(self.num_problems):
@@ -142,7 +147,13 @@ class Dataset:
                 continue
             w = int(self.problem_world[p])
             if w not in worlds:
-                worlds[w] = self.world(w)
+                world = self.world(w)
+                again = world.condition(self.problem_start[p], self.problem_goal[p], grid=stored_grid)
+                if not np.allclose(again, self.problem_condition[p], atol=1e-5):
+                    raise DatasetError(f"world {w} does not rebuild as it was when the dataset was made (its "
+                                       "occupancy differs from the stored condition): the world generator "
+                                       "changed since; regenerate the dataset")
+                worlds[w] = world
             out[rows] = worlds[w].condition(self.problem_start[p], self.problem_goal[p], grid=grid)
         return out
 

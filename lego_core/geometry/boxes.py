@@ -29,11 +29,12 @@ def points_in_boxes(points: np.ndarray, boxes: np.ndarray) -> np.ndarray:
 def segments_hit_boxes(a: np.ndarray, b: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """bool[m]: whether segment a[i]-b[i] intersects (or touches) any box. Exact.
 
-    Liang-Barsky slab clipping. Segments that move along both axes take a fast path (the
-    reciprocal of the direction once per segment, no masks); segments with an axis of no motion
-    (axis-aligned edges, points) take the explicit masked path. On LazySP's calls the split is
-    3-4x faster than masking every segment (50 edges x 5 boxes: 98 -> 33 us; 600: 878 -> 211 us;
-    6000: 13.3 -> 6.1 ms) with identical results (tests/unit/test_collision.py).
+    Liang-Barsky slab clipping. Segments that move along both axes take a fast path (no masks);
+    segments with an axis of no motion (axis-aligned edges, points) take the explicit masked path.
+    On LazySP's calls the split is 3-4x faster than masking every segment (50 edges x 5 boxes:
+    98 -> 33 us; 600: 878 -> 211 us; 6000: 13.3 -> 6.1 ms) with the same results: both divide
+    (lo - p) / d (multiplying by a precomputed 1/d rounds twice and missed segments that end
+    exactly on a box corner; tests/unit/test_collision.py). "Exact" up to that one rounding.
     """
     a = np.asarray(a, dtype=float).reshape(-1, 2)
     b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -56,15 +57,14 @@ def segments_hit_boxes(a: np.ndarray, b: np.ndarray, boxes: np.ndarray) -> np.nd
 def _hit_moving(a: np.ndarray, d: np.ndarray, boxes: np.ndarray) -> np.ndarray:
     """Segments a + t d, t in [0, 1], with d nonzero on both axes."""
     hit = np.zeros(len(a), dtype=bool)
-    inv = 1.0 / d  # |d| >= 1e-300: finite
     lo, hi = boxes[None, :, :2], boxes[None, :, 2:]
     step = max(1, _CHUNK_PAIRS // len(boxes))
     with np.errstate(over="ignore"):
         for s in range(0, len(a), step):
             p = a[s:s + step, None, :]  # (c,1,2)
-            iv = inv[s:s + step, None, :]
-            t1 = (lo - p) * iv  # (c,k,2)
-            t2 = (hi - p) * iv
+            dd = d[s:s + step, None, :]  # |d| >= 1e-300 on both axes
+            t1 = (lo - p) / dd  # (c,k,2)
+            t2 = (hi - p) / dd
             tmin = np.minimum(t1, t2)
             tmax = np.maximum(t1, t2)
             t_enter = np.maximum(np.maximum(tmin[..., 0], tmin[..., 1]), 0.0)

@@ -7,6 +7,11 @@ a target for (start, goal, occupancy) in one world, T(x) is the target for (T(st
 T(occupancy)) in the mirrored world, which is just as likely. Applying all 8 maps to every training
 row gives the CVAE 8x the worlds at no extraction cost (measured in models/README.md).
 
+Caveat: the symmetry holds for the world distribution, not for each extraction: targets are
+extracted against the fixed Halton graphs (seed 0), which are not symmetric, so a mirrored target
+is the target of the mirrored Halton graph, not exactly of ours. The CVAE learns a distribution
+over such nodes, so this is noise of the order of the Halton spacing, not a bias.
+
 Only for domains whose normalized bounds are the unit square *and* whose world distribution is
 symmetric: the generated 2D worlds, not a map (a model of one building learns that building; its
 mirror image is another building). The condition layout is ``Domain.condition``'s: normalized start

@@ -123,10 +123,11 @@ class ConvCondition(nn.Module):
         self.head = 2 * config.x_dim
         self.grid = int(round((config.y_dim - self.head) ** 0.5))
         c1, c2, c3 = config.conv_channels
-        side = self.grid // 2 // 2
+        # ceil_mode: a grid side not divisible by 4 (the paper's 10) keeps its last row and column
+        side = -(-(-(-self.grid // 2)) // 2)
         self.net = nn.Sequential(
-            nn.Conv2d(1, c1, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
-            nn.Conv2d(c1, c2, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2),
+            nn.Conv2d(1, c1, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2, ceil_mode=True),
+            nn.Conv2d(c1, c2, 3, padding=1), nn.ReLU(), nn.MaxPool2d(2, ceil_mode=True),
             nn.Conv2d(c2, c3, 3, padding=1), nn.ReLU(), nn.Flatten(),
             nn.Linear(c3 * side * side, config.conv_features), nn.ReLU())
         self.out_dim = self.head + config.conv_features

@@ -192,13 +192,19 @@ class LearnedSampler(Sampler):
         sample(200) on an idle core; the first query on a new world also builds its raster)."""
         if domain is None:
             return cnn(y[None])[0]
-        with self._grid_lock:
-            feats = self._grid_features.get(domain)
-        if feats is None:
-            occ = y[cnn.head:].reshape(1, 1, cnn.grid, cnn.grid)
-            feats = cnn.net(occ)[0]
+        occ = y[cnn.head:]
+        try:
             with self._grid_lock:
-                self._grid_features[domain] = feats
+                cached = self._grid_features.get(domain)
+        except TypeError:  # a domain that cannot be weakly referenced: no cache
+            return cnn(y[None])[0]
+        # the cached entry is used only for the very grid it was computed from (~1 us to compare)
+        if cached is not None and torch.equal(cached[0], occ):
+            feats = cached[1]
+        else:
+            feats = cnn.net(occ.reshape(1, 1, cnn.grid, cnn.grid))[0]
+            with self._grid_lock:
+                self._grid_features[domain] = (occ.clone(), feats)
         return torch.cat([y[:cnn.head], feats])
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
@@ -238,11 +244,18 @@ def load_learned_sampler(model_path, domain, name: str | None = None,
     # the occupancy grid's side is the model's choice; the rest of the layout must fit the domain
     loaded.check_compatible(domain_kind(domain), feature_spec(grid=int(loaded.spec.get("grid", 10)), x_dim=domain.dim))
     sampler = LearnedSampler(loaded, name=name)
+    trained_radius = (loaded.dataset.get("config") or {}).get("robot_radius")
+    here_radius = getattr(domain, "robot_radius", None)
+    if domain.name == "occupancy" and trained_radius is not None and here_radius is not None \
+            and abs(float(trained_radius) - float(here_radius)) > 1e-9:
+        # the same map inflated otherwise: another occupancy condition than the model saw
+        sampler.last_note = (f"model {model_path} was trained with robot radius {float(trained_radius):g} m, "
+                             f"this map is inflated by {float(here_radius):g} m: its samples may fit less well")
     fp = map_fingerprint(domain)
     if fp and loaded.map_fingerprint and fp != loaded.map_fingerprint:
         msg = (f"model {model_path} was trained on another map (fingerprint {loaded.map_fingerprint}, "
                f"this map {fp}; source {loaded.dataset.get('config', {}).get('maps', '?')})")
         if not allow_other_map:
             raise CheckpointError(msg)
-        sampler.last_note = msg + "; using it anyway"
+        sampler.last_note = "; ".join(x for x in (sampler.last_note, msg + "; using it anyway") if x)
     return sampler

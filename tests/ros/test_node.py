@@ -381,12 +381,20 @@ def test_concurrent_clients_with_map_update(ros):
         assert h.session.spin_until(lambda: len(answers) >= 100 or errors, 120.0)
         h.publish_map(h.maps["B"], accepted=False)
         # confirm map B is in use: the centre of door B is wall in A, free in B
+        lost = 0
         while True:
-            probe = call(h, request(RIGHT, DOOR_B_CENTRE))
+            assert time.monotonic() - t0 < 120, f"map B not confirmed within 120 s ({lost} probes unanswered)"
+            try:
+                # A reply can be lost in transport while 4 other clients hammer the service on a
+                # loaded 2-core machine (seen twice in ~30 runs, never alone); a client resends.
+                # A node that stopped answering still fails: by the deadline, and in the clients.
+                probe = call(h, request(RIGHT, DOOR_B_CENTRE), timeout=10.0)
+            except TimeoutError:
+                lost += 1
+                continue
             if probe.error_code == 0:
                 break
             assert probe.error_code == 206, probe.error_msg
-            assert time.monotonic() - t0 < 120
         confirmed = time.monotonic()
         check_path_msg(probe.path, B, RIGHT, DOOR_B_CENTRE)
     finally:

@@ -40,6 +40,10 @@ def test_learned_sampler_is_the_default_and_falls_back_with_a_reason(tmp_path):
     out = json.loads((tmp_path / "b.json").read_text())
     assert out["sampler"] == "halton(fallback)"
     assert "trained on another map" in p.stderr and "falling back to Halton" in p.stderr
+    # the depot model on the depot map inflated for another robot: used, with a note
+    p = run("--map", ROOT / "maps" / "depot.yaml", "--start", 2, 2, "--goal", 25, 12, "--json", tmp_path / "c.json")
+    assert json.loads((tmp_path / "c.json").read_text())["sampler"] == "lego"
+    assert "trained with robot radius 0.2 m, this map is inflated by 0 m" in p.stderr
     # a model file that is not there
     p = run("--world-seed", 3, "--start", 0.1, 0.1, "--goal", 0.9, 0.9, "--model", tmp_path / "none.pt")
     assert "model file not found" in p.stderr and "sampler: halton(fallback)" in p.stdout

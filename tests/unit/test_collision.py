@@ -119,4 +119,11 @@ def test_segment_test_equals_the_masked_reference_on_degenerate_segments():
     a[1300:1400, 1] = b[1300:1400, 1] = 0.55  # along a box's top edge
     a[1400:1500] = [0.2, 0.55]  # from a corner
     b[1500:1600, 0] = a[1500:1600, 0] + 1e-310  # subnormal motion
-    assert np.array_equal(segments_hit_boxes(a, b, boxes), _masked_slab_reference(a, b, boxes))
+    corners = boxes[rng.integers(0, len(boxes), 1000)][:, [[0, 1], [2, 3], [0, 3], [2, 1]][0]]
+    b[1600:2600] = corners  # ending exactly on a box corner: a hit, in either direction
+    got = segments_hit_boxes(a, b, boxes)
+    assert np.array_equal(got, _masked_slab_reference(a, b, boxes))
+    assert got[1600:2600].all() and segments_hit_boxes(b[1600:2600], a[1600:2600], boxes).all()
+    # the case found in review: 1/d rounding made this corner-ending segment miss
+    assert segments_hit_boxes(np.array([[0.5321753658594652, 0.09177110534730214]]), np.array([[0.2, 0.3]]),
+                              np.array([[0.2, 0.3, 0.23, 0.55]]))[0]

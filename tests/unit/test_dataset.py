@@ -275,3 +275,13 @@ def test_conditions_rederived_at_another_grid_match_the_domain(small_dataset):
     p = int(ds.row_problem[0])
     world = ds.world(int(ds.problem_world[p]))
     np.testing.assert_allclose(y32[0], world.condition(ds.problem_start[p], ds.problem_goal[p], grid=32))
+    # a dataset whose worlds no longer rebuild the same (the generator changed) is refused
+    import copy
+
+    from lego_core.data.dataset import DatasetError
+
+    changed = copy.deepcopy(ds)
+    for w in changed.meta["worlds"]:
+        w["world_config"]["gap_widths"] = {"large": [0.2, 0.25], "medium": [0.2, 0.25], "small": [0.2, 0.25]}
+    with pytest.raises(DatasetError, match="does not rebuild"):
+        changed.conditions(32)
