@@ -19,7 +19,7 @@ if [ "$what" = all ] || [ "$what" = 2d ]; then
   # Training recipe of the 2D models (each choice measured: lego_core/model/cvae.py, models/README.md):
   # the condition's occupancy grid at 32x32 (re-derived from the dataset's worlds; the gaps are
   # 0.015-0.045 wide, a 10x10 block is 0.1), read by a small CNN (--condition-encoder conv), KL
-  # weight 0.1, every row under the square's 8 symmetries (--augment auto -> d4). The step budget
+  # weight 0.05, every row under the square's 8 symmetries (--augment auto -> d4). The step budget
   # is about equal per model (~3-4k Adam steps of 256 rows): the epoch counts differ with the size
   # of the dataset (LEGO 9.7k rows, SP 23k, diverse 62k, bottleneck 2.8k before the x8).
   declare -A EPOCHS=([lego]=15 [sp]=5 [bottleneck]=15 [diverse]=2)
@@ -31,7 +31,7 @@ if [ "$what" = all ] || [ "$what" = 2d ]; then
     $BIN/lego-dataset --domain 2d --family walls --gap mixed --worlds 1000 --problems 2 --scheme "$scheme" \
       --workers "$WORKERS" --seed 0 --out "data/${scheme}_2d.npz"
     $BIN/lego-train --dataset "data/${scheme}_2d.npz" --out "models/${scheme}_2d.pt" --seed 0 --threads 1 \
-      --condition-grid 32 --condition-encoder conv --kl-weight 0.1 \
+      --condition-grid 32 --condition-encoder conv --kl-weight 0.05 \
       --epochs "${EPOCHS[$scheme]}" --patience "${PATIENCE[$scheme]}"
   done
 fi

@@ -117,7 +117,7 @@ def write_pngs(result: dict, png_dir: Path) -> list[Path]:
     for ax in axes.ravel()[len(names):]:
         ax.axis("off")
     fig.suptitle(title(result), fontsize=9)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.97))  # room for the suptitle above the panel titles
     out = png_dir / "roadmaps.png"
     fig.savefig(out)
     plt.close(fig)

@@ -32,8 +32,11 @@ class CVAEConfig:
     # x 2 problems, d4 augmentation, 40 unseen small-gap problems, share of 150 samples within 0.03
     # of a wall gap; uniform: 0.5 %): 10x10 flat, 1e-2: 1.4 %; 10x10 flat, 0.1: 2.5 %; 10x10 flat,
     # 1.0: 5.7 % but collapsed onto one line between the walls; 32x32 conv, 0.1: 10.9 %; 32x32 conv,
-    # 0.3: 6.7 %. The default stays 1e-2 for the map models (one building: nothing to condition
-    # away); the shipped 2D models use 0.1 (scripts/make_models.sh).
+    # 0.3: 6.7 %; 32x32 conv, 0.05: 4.4 % -- but the roadmap's success is what counts, and there
+    # 0.05 wins (lego-bench, 100 problems, small / medium gaps: 0.91 / 0.95 at 0.05 against 0.82 /
+    # 0.88 at 0.1; latent 5 at 0.1: 0.82 / 0.92): its samples spread along the approach to the gap
+    # as well. The default stays 1e-2 for the map models (one building: nothing to condition
+    # away); the shipped 2D models use 0.05 (scripts/make_models.sh).
     kl_weight: float = 1e-2
     learning_rate: float = 1e-3
     batch_size: int = 256
