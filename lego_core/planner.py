@@ -152,6 +152,36 @@ class _HaltonGraph:
         return rm
 
 
+class _BuildOnce:
+    """A small cache whose values are built at most once per key: callers of a key that is being
+    built wait for that one build; callers of other (or cached) keys never wait for it. Beyond
+    ``max_items`` the oldest entry goes. ``lock`` guards ``entries`` (pass one to share it)."""
+
+    def __init__(self, max_items: int, lock: threading.Lock | None = None):
+        self.lock = lock if lock is not None else threading.Lock()
+        self.entries: dict = {}
+        self.max_items = max_items
+        self._building: dict = {}
+
+    def get_or_build(self, key, build):
+        with self.lock:
+            value = self.entries.get(key)
+            if value is not None:
+                return value
+            key_lock = self._building.setdefault(key, threading.Lock())
+        with key_lock:
+            with self.lock:
+                value = self.entries.get(key)
+            if value is None:
+                value = build()
+                with self.lock:
+                    if len(self.entries) >= self.max_items:
+                        self.entries.pop(next(iter(self.entries)))
+                    self.entries[key] = value
+                    self._building.pop(key, None)
+            return value
+
+
 class _WorldCache:
     """What every Planner on one domain object shares: its Halton roadmaps' geometry and the free
     fraction behind the default radius. The benchmark builds a fresh Planner per problem (5 problems
@@ -164,9 +194,7 @@ class _WorldCache:
     MAX_GRAPHS = 8
 
     def __init__(self):
-        self.lock = threading.Lock()
-        self.graphs: dict[tuple, _HaltonGraph] = {}
-        self.building: dict[tuple, threading.Lock] = {}
+        self.graphs = _BuildOnce(self.MAX_GRAPHS)  # (halton seed, n, radius) -> _HaltonGraph
         self.free_fraction: dict[int, float] = {}
 
 
@@ -193,9 +221,8 @@ class Planner:
         self.sampler = sampler if sampler is not None else HaltonSampler()
         self.config = config or PlannerConfig()
         self._lock = threading.Lock()
-        self._base: dict[tuple, Roadmap] = {}  # (n_halton, radius) -> roadmap with edge cache
-        self._building: dict[tuple, threading.Lock] = {}
-        self._drawn: dict[tuple, int] = {}
+        # (n_halton, radius) -> (roadmap with this planner's edge cache, Halton prefix length drawn)
+        self._bases = _BuildOnce(4, self._lock)
         self._free_fraction: float | None = None  # Halton prefix length behind each base roadmap
 
     def lazy_selector(self) -> str:
@@ -240,26 +267,13 @@ class Planner:
 
         The build runs outside the planner-wide lock (one lock per key), so queries whose roadmap
         is cached never wait for another query's build."""
-        key = (n_halton, radius)
-        with self._lock:
-            base = self._base.get(key)
-            if base is not None:
-                return base.copy()
-            key_lock = self._building.setdefault(key, threading.Lock())
-        with key_lock:
-            with self._lock:
-                base = self._base.get(key)
-            if base is None:
-                graph = self._halton_graph(n_halton, radius)
-                base, drawn = graph.roadmap(), graph.drawn
-                with self._lock:
-                    if len(self._base) >= 4:
-                        self._base.pop(next(iter(self._base)))
-                    self._base[key] = base
-                    self._drawn[key] = drawn
-                    self._building.pop(key, None)
-            with self._lock:
-                return base.copy()
+        def build():
+            graph = self._halton_graph(n_halton, radius)
+            return graph.roadmap(), graph.drawn
+
+        base, _ = self._bases.get_or_build((n_halton, radius), build)
+        with self._lock:  # _store_edge_cache writes the base's statuses under this lock
+            return base.copy()
 
     def _halton_graph(self, n_halton: int, radius: float) -> _HaltonGraph:
         """The world's Halton roadmap geometry for (n_halton, radius), shared by the planners on
@@ -267,23 +281,8 @@ class Planner:
         wc = _world_cache(self.domain)
         if wc is None:
             return self._build_halton_graph(n_halton, radius)
-        key = (self.config.halton_seed, n_halton, radius)
-        with wc.lock:
-            graph = wc.graphs.get(key)
-            if graph is not None:
-                return graph
-            key_lock = wc.building.setdefault(key, threading.Lock())
-        with key_lock:
-            with wc.lock:
-                graph = wc.graphs.get(key)
-            if graph is None:
-                graph = self._build_halton_graph(n_halton, radius)
-                with wc.lock:
-                    if len(wc.graphs) >= wc.MAX_GRAPHS:
-                        wc.graphs.pop(next(iter(wc.graphs)))
-                    wc.graphs[key] = graph
-                    wc.building.pop(key, None)
-            return graph
+        return wc.graphs.get_or_build((self.config.halton_seed, n_halton, radius),
+                                      lambda: self._build_halton_graph(n_halton, radius))
 
     def _build_halton_graph(self, n_halton: int, radius: float) -> _HaltonGraph:
         pts, drawn = self._valid_halton(n_halton)
@@ -306,9 +305,14 @@ class Planner:
                 return pts[valid[:n]], drawn
             m = int(np.ceil(m * min(8.0, 1.2 * n / max(len(valid), 1))))
 
+    def _drawn(self, n_halton: int, radius: float) -> int:
+        """Length of the Halton prefix behind the base roadmap (densification continues after it)."""
+        with self._lock:
+            return self._bases.entries.get((n_halton, radius), (None, n_halton))[1]
+
     def _store_edge_cache(self, n_halton: int, radius: float, roadmap: Roadmap) -> None:
         with self._lock:
-            base = self._base.get((n_halton, radius))
+            base, _ = self._bases.entries.get((n_halton, radius), (None, 0))
             if base is not None:
                 m = base.num_edges
                 known = roadmap.status[:m] != 0
@@ -433,7 +437,7 @@ class Planner:
             rounds += 1
             tr = time.perf_counter()
             extra = halton_points(cfg.densify_batch, d.lower, d.upper, seed=cfg.halton_seed,
-                                  skip=self._drawn.get((n_halton, radius), n_halton) + (rounds - 1) * cfg.densify_batch)
+                                  skip=self._drawn(n_halton, radius) + (rounds - 1) * cfg.densify_batch)
             rm.add_vertices(extra[d.is_valid(extra)], VertexKind.DENSIFY, cost_fn=d.edge_cost)
             stats["roadmap_time"] += time.perf_counter() - tr
         stats["densify_rounds"] = rounds

@@ -248,8 +248,8 @@ def test_planners_on_one_domain_share_the_halton_graph_but_not_the_edge_cache():
     # a fresh planner checks its edges again (the benchmark's fresh planners compare fairly)
     assert a.stats["edges_checked"] == b.stats["edges_checked"] > 0
     wc = planner_module._world_cache(w)
-    assert len(wc.graphs) == 1
-    graph = next(iter(wc.graphs.values()))
+    assert len(wc.graphs.entries) == 1
+    graph = next(iter(wc.graphs.entries.values()))
     assert not graph.vertices.flags.writeable and not graph.edges.flags.writeable
     ref = weakref.ref(w)
     del w, wc, graph
