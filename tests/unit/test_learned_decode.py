@@ -97,17 +97,23 @@ def test_sample_is_deterministic_in_the_rng_and_counts_rejections(tmp_path):
     assert np.array_equal(a.states[:k], first[:k])
 
 
-def test_conv_condition_model_samples_like_its_decoder(tmp_path):
-    """A model with a CNN over a 32x32 grid: the sampler computes the grid's features once per call and
-    gives what model.decode gives for the same z; the checkpoint's grid decides the domain's condition."""
-    torch.manual_seed(0)
-    cfg = CVAEConfig(hidden=(64, 64), y_dim=4 + 32 * 32, condition_encoder="conv")
-    model = CVAE(cfg).eval()
+def conv_model(tmp_path, hidden, seed):
+    """(model, x normalizer, checkpoint path) of a random CNN-condition model on a 32x32 grid."""
+    torch.manual_seed(seed)
+    model = CVAE(CVAEConfig(hidden=hidden, y_dim=4 + 32 * 32, condition_encoder="conv")).eval()
     x_norm = Normalizer(np.full(2, 0.5, np.float32), np.full(2, 0.3, np.float32))
     y_norm = Normalizer(np.zeros(4 + 1024, np.float32), np.ones(4 + 1024, np.float32))
     path = tmp_path / "conv.pt"
     save_checkpoint(path, model, x_norm, y_norm, domain="2d", spec=feature_spec(grid=32), dataset={"scheme": "lego"},
                     training={})
+    return model, x_norm, path
+
+
+def test_conv_condition_model_samples_like_its_decoder(tmp_path):
+    """A model with a CNN over a 32x32 grid: the sampler computes the grid's features once per call and
+    gives what model.decode gives for the same z; the checkpoint's grid decides the domain's condition."""
+    model, x_norm, path = conv_model(tmp_path, hidden=(64, 64), seed=0)
+    cfg = model.config
     sampler = load_learned_sampler(path, WORLD)
     assert sampler.grid == 32
     condition = PROBLEM.condition(grid=32)
@@ -141,13 +147,7 @@ def test_conv_encoder_rejects_a_non_square_condition():
 
 
 def test_grid_features_are_cached_per_world_and_change_nothing(tmp_path):
-    torch.manual_seed(1)
-    cfg = CVAEConfig(hidden=(32, 32), y_dim=4 + 32 * 32, condition_encoder="conv")
-    model = CVAE(cfg).eval()
-    norm_x = Normalizer(np.full(2, 0.5, np.float32), np.full(2, 0.3, np.float32))
-    norm_y = Normalizer(np.zeros(4 + 1024, np.float32), np.ones(4 + 1024, np.float32))
-    path = tmp_path / "conv.pt"
-    save_checkpoint(path, model, norm_x, norm_y, domain="2d", spec=feature_spec(grid=32), dataset={}, training={})
+    _, _, path = conv_model(tmp_path, hidden=(32, 32), seed=1)
     sampler = load_learned_sampler(path, WORLD)
     other = generate_world(WorldConfig(gap="large"), seed=9)
     for world in (WORLD, other):
