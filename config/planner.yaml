@@ -34,5 +34,8 @@
     path_resolution: 0.0
     # MarkerArray of learned nodes, Halton nodes, edges and path on "roadmap".
     publish_roadmap: true
+    # A service reply whose client is not discovered yet (a call right after wait_for_service on a
+    # busy machine) is resent for up to this many seconds instead of being dropped.
+    reply_retry_timeout: 10.0
     # The global frame; maps and requests in another frame are rejected. Read-only.
     frame_id: map

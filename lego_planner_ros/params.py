@@ -91,6 +91,9 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("path_resolution", 0.0, "Spacing of the poses of the published path in metres; 0 = the map "
               "resolution.", "query", 0.0, 100.0),
     ParamSpec("publish_roadmap", True, "Publish the roadmap (MarkerArray on 'roadmap') after each plan.", "query"),
+    ParamSpec("reply_retry_timeout", 10.0, "Seconds a service reply is resent while the calling client's "
+              "response reader is not yet discovered (rmw_fastrtps drops such replies after 100 ms); "
+              "0 = no resend.", "query", 0.0, 300.0),
     ParamSpec("frame_id", "map", "The global frame: maps in another frame are rejected, requests in another "
               "frame get WRONG_FRAME. Empty: use whatever frame the map has.", "fixed"),
 )
@@ -115,6 +118,7 @@ class Settings:
     shortcut: bool = True
     path_resolution: float = 0.0
     publish_roadmap: bool = True
+    reply_retry_timeout: float = 10.0
     frame_id: str = "map"
 
     def with_values(self, values: dict) -> "Settings":

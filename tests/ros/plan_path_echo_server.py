@@ -13,12 +13,14 @@ from rclpy.node import Node
 
 from geometry_msgs.msg import PoseStamped
 from lego_planner_msgs.srv import PlanPath
+from lego_planner_ros.reply_retry import retry_replies
 
 
 class EchoPlanServer(Node):
     def __init__(self):
         super().__init__("plan_path_echo_server")
-        self.create_service(PlanPath, "plan_path", self.on_plan)
+        service = self.create_service(PlanPath, "plan_path", self.on_plan)
+        retry_replies(service, lambda: 10.0, self.get_logger())  # a first call may race discovery
 
     def on_plan(self, request, response):
         goal = request.goal.pose.position

@@ -249,6 +249,34 @@ def test_start_from_topics(node):
     assert (p0.x, p0.y) == pytest.approx(local(1.0, 6.5))
 
 
+def test_reply_to_an_undiscoverable_client_is_resent_then_dropped(node):
+    """A client whose response reader can never match the node's reply writer (it asks for
+    transient_local replies; the node offers volatile): rmw_fastrtps drops the reply. The node resends
+    it for reply_retry_timeout, logs that it was dropped, and goes on serving."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+
+    from lego_planner_msgs.srv import PlanPath
+
+    h = node
+    assert all(r.successful for r in set_params(h, reply_retry_timeout=0.5))
+    deaf = h.session.node.create_client(PlanPath, "plan_path",
+                                        qos_profile=QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    try:
+        # until its request writer is matched a request is lost on the way in, so ask once a second
+        futures, end = [], time.monotonic() + 30.0
+        while "reply dropped" not in read_log(h.log) and time.monotonic() < end:
+            futures.append(deaf.call_async(request()))
+            h.session.spin_until(lambda: "reply dropped" in read_log(h.log), 1.0)
+        text = wait_log(h.log, r"plan_path: reply dropped after \d+ attempts over 0\.[5-9]\d* s", timeout=5.0)
+        assert not any(f.done() for f in futures)
+        for f in futures:
+            deaf.remove_pending_request(f)
+    finally:
+        h.session.node.destroy_client(deaf)
+    assert all(r.successful for r in set_params(h, reply_retry_timeout=10.0))
+    assert h.session.call(h.plan_path, request()).error_code == 0  # the node goes on serving
+
+
 def test_large_map(node):
     """A 4000 x 4000 map (200 m at 0.05 m): accepted, inflated once, served."""
     from lego_planner_ros.convert import map_to_msg
