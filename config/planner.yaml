@@ -14,6 +14,9 @@
     # (the paper's appendix: ~0.3), the rest from the sparse Halton graph.
     num_samples: 500
     learned_ratio: 0.3
+    # > 0: learned nodes at least this many metres apart, thinned from 3x as many draws (see
+    # lego_core/samplers/thinning.py; it helps on the 2D benchmark, not measured on maps yet).
+    learned_min_spacing: 0.0
     # r-disc radius in metres; 0.0 = the PRM* radius for the roadmap's size.
     connection_radius: 0.0
     # The world: obstacles (occupancy >= occupied_threshold, unknown unless allow_unknown) are

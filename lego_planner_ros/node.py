@@ -280,7 +280,7 @@ class LegoPlannerNode(Node):
             domain = OccupancyGridDomain(snap.data, snap.resolution, snap.origin, robot_radius=s.robot_radius,
                                          occupied_threshold=s.occupied_threshold, allow_unknown=s.allow_unknown,
                                          frame_id=snap.frame_id, source=f"map #{snap.seq}")
-        sampler, note = make_sampler(s.sampler, s.model_path, domain)
+        sampler, note = make_sampler(s.sampler, s.model_path, domain, min_spacing=s.learned_min_spacing)
         self._log_note_once(note)
         if note is None and getattr(sampler, "last_note", ""):
             self._log_note_once(f"sampler '{s.sampler}': {sampler.last_note}")

@@ -70,6 +70,9 @@ SPECS: tuple[ParamSpec, ...] = (
               "Fraction of num_samples drawn from the learned sampler (lego/sp); the rest are sparse Halton "
               "nodes. Classic samplers draw all num_samples (ratio 1, as in the paper's comparison).",
               "planner", 0.0, 1.0),
+    ParamSpec("learned_min_spacing", 0.0, "Metres; > 0: learned nodes are kept at least this far apart, "
+              "thinned in draw order from 3x as many CVAE draws (the 2D benchmark's 0.03 of a unit square "
+              "raised success; not measured on maps, so off).", "sampler", 0.0, 100.0),
     ParamSpec("connection_radius", 0.0,
               "r-disc connection radius in metres; 0 = the PRM* radius for the roadmap's size.", "planner",
               0.0, 1e4),
@@ -106,6 +109,7 @@ class Settings:
     sampler: str = "lego"
     num_samples: int = 500
     learned_ratio: float = 0.3
+    learned_min_spacing: float = 0.0
     connection_radius: float = 0.0
     robot_radius: float = 0.2
     occupied_threshold: int = 65

@@ -40,7 +40,7 @@ def resolve_model_path(model_path: str) -> Path | None:
     return None
 
 
-def make_sampler(name: str, model_path: str, domain) -> tuple[Sampler, str | None]:
+def make_sampler(name: str, model_path: str, domain, min_spacing: float = 0.0) -> tuple[Sampler, str | None]:
     """(sampler, note): the sampler to plan with, and None or why a learned sampler fell back to Halton.
 
     Classic names (halton, uniform, gaussian, rbb, maprm, wis) never fall back; an unknown name raises
@@ -64,7 +64,7 @@ def make_sampler(name: str, model_path: str, domain) -> tuple[Sampler, str | Non
         return HaltonSampler(), (f"sampler '{name}': cannot import lego_core.samplers.learned "
                                  f"({type(exc).__name__}: {exc}); falling back to Halton sampling")
     try:
-        sampler = load_learned_sampler(str(path), domain, name=name)
+        sampler = load_learned_sampler(str(path), domain, name=name, min_spacing=min_spacing)
     except Exception as exc:  # noqa: BLE001 - any problem with the model means the fallback
         return HaltonSampler(), (f"sampler '{name}': cannot use model {path}: {type(exc).__name__}: {exc}; "
                                  "falling back to Halton sampling")

@@ -13,6 +13,8 @@ Protocol (choices written down where the paper leaves them open):
     all use the same r-disc radius (0.1, the dense and extraction graphs' radius) and LazySP; a
     fresh Planner per problem (no edge cache carried
     across problems, so timings compare);
+  * learned nodes are spread: ``learned_spacing`` apart, thinned from ``learned_candidates``
+    times as many draws (0 = the paper's raw draw);
   * ``<learned>+anytime`` rows: the same learned roadmap with densification on within ``time_budget``;
   * peers (OMPL PRM, PRMstar, RRTConnect): the same validity and edge checks, ``time_budget`` each;
   * ``plan_time_s_median``: median wall time to a solution over the *solved* problems, for every
@@ -50,6 +52,11 @@ class BenchConfig:
     problems_per_world: int = 5
     num_samples: int = 500
     learned_ratio: float = 0.3
+    #: learned nodes at least this far apart (greedy thinning of ``learned_candidates`` x as many
+    #: draws; lego_core/samplers/thinning.py): measured best of 0.02-0.05 for every learned model
+    #: here (small gaps, 400 problems: lego 0.86 -> 0.92). 0 = the raw CVAE draw (the paper).
+    learned_spacing: float = 0.03
+    learned_candidates: float = 3.0
     #: One r-disc radius for every graph of the 2D experiments: the dense graph's, the extraction's
     #: sparse graph's and the benchmark roadmaps' (so a LEGO target is a node *this* roadmap needs).
     #: None: the PRM* radius for num_samples (0.169 at 500, which crosses every gap class: the
@@ -145,7 +152,8 @@ def make_sampler(cfg: BenchConfig, name: str, domain):
     if base in LEARNED:
         from lego_core.samplers.learned import load_learned_sampler
 
-        return load_learned_sampler(model_path_for(cfg, base), domain, name=base)
+        return load_learned_sampler(model_path_for(cfg, base), domain, name=base,
+                                    min_spacing=cfg.learned_spacing, candidates=cfg.learned_candidates)
     raise ValueError(f"unknown sampler {name!r}: classic {sorted(CLASSIC_SAMPLERS)}, learned {list(LEARNED)}")
 
 

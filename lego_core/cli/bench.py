@@ -28,6 +28,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--num-samples", type=int, default=d.num_samples)
     p.add_argument("--learned-ratio", type=float, default=d.learned_ratio,
                    help="share of the roadmap from a learned sampler (rest: Halton)")
+    p.add_argument("--learned-spacing", type=float, default=d.learned_spacing,
+                   help="keep learned nodes at least this far apart (greedy thinning in draw order; 0 = off, "
+                        "the paper's raw draw)")
+    p.add_argument("--learned-candidates", type=float, default=d.learned_candidates,
+                   help="draws per kept learned node when thinning (>= 1)")
     p.add_argument("--radius", type=float, default=d.radius,
                    help=f"r-disc radius (default {d.radius}, the dense and extraction graphs'; 0 = the PRM* radius for N)")
     p.add_argument("--corrupt", choices=["walls+squares", "squares"], default=None,
@@ -71,6 +76,7 @@ def main(argv=None) -> int:
                       samplers=tuple(s.strip() for s in args.samplers.split(",") if s.strip()),
                       problems=args.problems, problems_per_world=args.problems_per_world,
                       num_samples=args.num_samples, learned_ratio=args.learned_ratio, radius=args.radius or None,
+                      learned_spacing=args.learned_spacing, learned_candidates=args.learned_candidates,
                       time_budget=args.time_budget, anytime_rows=not args.no_anytime_rows, peers=peers,
                       models_dir=args.models_dir, model_paths=models, seed=args.seed)
     try:
@@ -80,6 +86,9 @@ def main(argv=None) -> int:
         return 2
     if any(not 0.0 <= p <= 1.0 for p in sweep) or not 0.0 <= args.learned_ratio <= 1.0:
         print("lego-bench: learned ratios must lie in [0, 1]", file=sys.stderr)
+        return 2
+    if not (args.learned_spacing >= 0 and args.learned_candidates >= 1):
+        print("lego-bench: --learned-spacing must be >= 0 and --learned-candidates >= 1", file=sys.stderr)
         return 2
     try:
         result = run_benchmark(cfg, ratio_sweep=sweep, progress=not args.quiet, peer_workers=args.workers,

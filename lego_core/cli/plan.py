@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lego_core.bench.experiments import BenchConfig
 from lego_core.domains.map_files import MapFileError
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.domains.point2d import WorldConfig, generate_world
@@ -51,6 +52,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "models/<sampler>_depot.pt for --map)")
     p.add_argument("--learned-ratio", type=float, default=0.3,
                    help="share of the roadmap from a learned sampler (the rest: Halton)")
+    p.add_argument("--learned-spacing", type=float, default=None,
+                   help="keep learned nodes at least this far apart, thinned from 3x as many draws (default: "
+                        "0.03 for --world-seed, as lego-bench; 0 for --map, not measured there)")
     p.add_argument("--num-samples", type=int, default=PlannerConfig.num_samples)
     p.add_argument("--radius", type=float, default=None, help="r-disc connection radius (default: PRM* radius)")
     p.add_argument("--timeout", type=float, default=PlannerConfig.timeout, help="seconds")
@@ -86,8 +90,14 @@ def main(argv=None) -> int:
         from lego_core.samplers.learned import load_learned_sampler
 
         path = args.model or default_model(args.sampler, args.map is not None)
+        if args.learned_spacing is not None and not args.learned_spacing >= 0:
+            print(f"lego-plan: --learned-spacing must be >= 0, got {args.learned_spacing}", file=sys.stderr)
+            return 2
         try:
-            sampler = load_learned_sampler(path, domain, name=args.sampler)
+            spacing = args.learned_spacing
+            if spacing is None:
+                spacing = BenchConfig.learned_spacing if args.map is None else 0.0
+            sampler = load_learned_sampler(path, domain, name=args.sampler, min_spacing=spacing)
             if sampler.last_note:
                 print(f"lego-plan: note: {sampler.last_note}", file=sys.stderr)
         except CheckpointError as exc:

@@ -9,6 +9,10 @@ the observed yield) until N are valid or ``max_rounds`` is reached; the count of
 reported (``SampleResult.rejected``). If a model proposes almost nothing valid for a problem, the
 caller gets fewer than N states and the sparse Halton part of the roadmap carries the query.
 
+Spreading (``min_spacing`` > 0, off by default; the 2D benchmark uses 0.03): decode
+``candidates * N`` valid states and keep, in draw order, those at least ``min_spacing`` from each
+kept one (``thinning.py``: why, and what it measured).
+
 Speed (``scripts/bench_sampling.py``, median, 2-core AMD EPYC dev box, idle machine): one
 ``sample(problem, 200, rng)`` with a flat-condition 512-512 decoder takes ~0.83 ms with 1 torch
 thread and ~0.49 ms with 2 (the decoder call ~0.72 / ~0.41 ms of it, the validity check ~0.05 ms;
@@ -34,6 +38,7 @@ from torch import nn
 from lego_core.model.checkpoint import CheckpointError, LoadedModel, feature_spec, load_checkpoint
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
+from lego_core.samplers.thinning import thin_to
 
 
 def domain_kind(domain) -> str:
@@ -155,9 +160,17 @@ class LearnedSampler(Sampler):
     #: percentile over problems ~83%: 1.3 n is one decoder call for all but rare problems)
     oversample = 1.3
 
-    def __init__(self, model: LoadedModel, name: str | None = None):
+    def __init__(self, model: LoadedModel, name: str | None = None, min_spacing: float = 0.0,
+                 candidates: float = 3.0):
         self.loaded = model
         self.name = name or str(model.dataset.get("scheme") or "learned")
+        if not (np.isfinite(min_spacing) and min_spacing >= 0):
+            raise ValueError(f"min_spacing must be a finite number >= 0, got {min_spacing}")
+        if not (np.isfinite(candidates) and candidates >= 1):
+            raise ValueError(f"candidates must be a finite number >= 1, got {candidates}")
+        #: > 0: draw ``candidates * n`` valid states and keep those ``min_spacing`` apart (thinning.py)
+        self.min_spacing = float(min_spacing)
+        self.candidates = float(candidates)
         #: side of the occupancy grid in the model's condition (its checkpoint's feature spec)
         self.grid = int(model.spec.get("grid", 10))
         self._x_mean = torch.from_numpy(np.asarray(model.x_norm.mean, np.float32))
@@ -208,6 +221,17 @@ class LearnedSampler(Sampler):
         return torch.cat([y[:cnn.head], feats])
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
+        if self.min_spacing <= 0:
+            return self._sample_valid(problem, n, rng)
+        # ~candidates * n decoded draws (the valid ones, ~87 %, are the candidates), then thin
+        states, attempts = self._sample_valid(problem, int(np.ceil(self.candidates * n / self.oversample)), rng)
+        out = thin_to(states, n, self.min_spacing)
+        if len(out) < n:  # rare: too few valid draws; top up unthinned
+            more, extra = self._sample_valid(problem, n - len(out), rng)
+            out, attempts = np.concatenate([out, more]), attempts + extra
+        return out, attempts
+
+    def _sample_valid(self, problem: Problem, n: int, rng: np.random.Generator):
         d = problem.domain
         condition = problem.condition(grid=self.grid)
         out, attempts, valid = [], 0, 0
@@ -228,11 +252,13 @@ class LearnedSampler(Sampler):
 
     def describe(self) -> dict:
         return {"name": self.name, "model": str(self.loaded.path), "domain": self.loaded.domain,
+                "min_spacing": self.min_spacing, "candidates": self.candidates,
                 "latent_dim": self.loaded.config.latent_dim, "dataset": self.loaded.dataset.get("path", "")}
 
 
 def load_learned_sampler(model_path, domain, name: str | None = None,
-                         allow_other_map: bool = False) -> LearnedSampler:
+                         allow_other_map: bool = False, min_spacing: float = 0.0,
+                         candidates: float = 3.0) -> LearnedSampler:
     """Load a checkpoint for ``domain``; raises CheckpointError with the reason if it does not fit.
 
     A model trained on one map (its checkpoint carries that map's fingerprint) is refused for any
@@ -243,7 +269,7 @@ def load_learned_sampler(model_path, domain, name: str | None = None,
     loaded = load_checkpoint(model_path)
     # the occupancy grid's side is the model's choice; the rest of the layout must fit the domain
     loaded.check_compatible(domain_kind(domain), feature_spec(grid=int(loaded.spec.get("grid", 10)), x_dim=domain.dim))
-    sampler = LearnedSampler(loaded, name=name)
+    sampler = LearnedSampler(loaded, name=name, min_spacing=min_spacing, candidates=candidates)
     trained_radius = (loaded.dataset.get("config") or {}).get("robot_radius")
     here_radius = getattr(domain, "robot_radius", None)
     if domain.name == "occupancy" and trained_radius is not None and here_radius is not None \
