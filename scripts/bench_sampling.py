@@ -142,6 +142,8 @@ def main(argv=None) -> int:
     p.add_argument("--warmup", type=int, default=30)
     p.add_argument("--block", type=int, default=25,
                    help="with --baseline-rev: timed repetitions per turn (1 = strict alternation)")
+    p.add_argument("--spacing", type=float, default=0.0,
+                   help="also time the spread sampler (min_spacing; lego-bench's default is 0.03)")
     p.add_argument("--threads", default="1,2", help="comma-separated torch intra-op thread counts")
     p.add_argument("--problems", type=int, default=4)
     p.add_argument("--world-seed", type=int, default=1)
@@ -153,6 +155,8 @@ def main(argv=None) -> int:
 
     domain = generate_world(WorldConfig(gap=args.gap), seed=args.world_seed)
     samplers = {"current": load_learned_sampler(args.model, domain)}
+    if args.spacing > 0:
+        samplers[f"spread {args.spacing:g}"] = load_learned_sampler(args.model, domain, min_spacing=args.spacing)
     if args.baseline_rev:
         samplers = {f"baseline@{args.baseline_rev}": load_baseline(args.baseline_rev, args.model, domain), **samplers}
     problems = make_problems(domain, args.problems, args.seed)

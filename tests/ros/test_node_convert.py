@@ -158,11 +158,12 @@ def test_sampler_factory(monkeypatch, tmp_path):
     assert sampler_label(s, note) == FALLBACK_LABEL
 
     # once lego_core.samplers.learned lands, its load_learned_sampler is used
-    calls = []
+    calls, spacings = [], []
     fake = types.ModuleType("lego_core.samplers.learned")
 
-    def load_learned_sampler(model_path, dom, name=None):
+    def load_learned_sampler(model_path, dom, name=None, min_spacing=0.0):
         calls.append((model_path, dom))
+        spacings.append(min_spacing)
         if "broken" in model_path:
             raise ValueError("model expects a 7-D condition, the map gives 104")
         learned = UniformSampler()
@@ -178,6 +179,8 @@ def test_sampler_factory(monkeypatch, tmp_path):
     broken.write_bytes(b"x")
     s, note = make_sampler("lego", str(broken), domain)
     assert isinstance(s, HaltonSampler) and "7-D condition" in note
+    make_sampler("lego", str(model), domain, min_spacing=0.4)
+    assert spacings[-1] == 0.4  # the node's learned_min_spacing reaches the sampler
 
 
 def test_parameter_table_and_config_file():

@@ -159,6 +159,8 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
         "frame_id": ("odom", ""),
         "learned_ratio": (1.5, ""),
         "planning_timeout": (math.nan, ""),
+        "learned_min_spacing": (-0.1, ""),
+        "reply_retry_timeout": (-1.0, ""),
     }
     for name, (value, words) in rejected.items():
         (res,) = set_params(h, **{name: value})
@@ -166,7 +168,8 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
         assert words in res.reason, (name, res.reason)
     values = get_params(h, list(rejected))
     assert values == {"robot_radius": 0.2, "num_samples": 300, "sampler": "uniform", "frame_id": "map",
-                      "learned_ratio": 0.3, "planning_timeout": 3.0}
+                      "learned_ratio": 0.3, "planning_timeout": 3.0, "learned_min_spacing": 0.0,
+                      "reply_retry_timeout": 10.0}
 
     # query parameters: no rebuild, used by the next request
     assert all(r.successful for r in set_params(h, num_samples=150, path_resolution=0.25))
@@ -222,6 +225,14 @@ def test_learned_sampler_with_a_model(node, tmp_path):
     n = get_params(h, ["num_samples"])["num_samples"]
     assert 0 < resp.stats.num_learned_nodes <= round(0.3 * n) and resp.stats.sampling_time > 0
     check_path_msg(resp.path, checker, LEFT, RIGHT, spacing=0.25)
+    # spread learned nodes: rebuilt sampler, still learned nodes and a valid path
+    assert all(r.successful for r in set_params(h, learned_min_spacing=0.1))
+    wait_log(h.log, r"learned_min_spacing=0.1; sampler and planner rebuilt")
+    spread = h.session.call(h.plan_path, request(), timeout=60.0)
+    assert spread.error_code == 0 and spread.stats.sampler == "lego", spread.error_msg
+    assert 0 < spread.stats.num_learned_nodes <= round(0.3 * n)
+    check_path_msg(spread.path, checker, LEFT, RIGHT, spacing=0.25)
+    assert all(r.successful for r in set_params(h, learned_min_spacing=0.0))
 
     assert all(r.successful for r in set_params(h, model_path=str(other)))
     resp = h.session.call(h.plan_path, request())

@@ -163,3 +163,31 @@ def test_grid_features_are_cached_per_world_and_change_nothing(tmp_path):
     c2 = other.condition([0.05, 0.05], [0.95, 0.95], grid=32)
     assert not np.allclose(sampler.decode(c1, 5, np.random.default_rng(0), domain=WORLD),
                            sampler.decode(c2, 5, np.random.default_rng(0), domain=other))
+
+
+def test_spread_sampler_keeps_n_valid_states_apart_and_deterministic(tmp_path):
+    """min_spacing > 0: n valid states, those kept by the rule pairwise >= min_spacing apart, each a
+    draw of the raw sampler's stream, and the same states for the same rng."""
+    from lego_core.samplers.thinning import spread_indices
+
+    path = random_model_path(tmp_path, (32, 32), seed=3)
+    raw = load_learned_sampler(path, WORLD)
+    spread = load_learned_sampler(path, WORLD, min_spacing=0.02, candidates=3.0)
+    assert spread.describe()["min_spacing"] == 0.02
+    a = spread.sample(PROBLEM, 60, np.random.default_rng(5))
+    b = spread.sample(PROBLEM, 60, np.random.default_rng(5))
+    assert np.array_equal(a.states, b.states) and len(a.states) == 60
+    assert WORLD.is_valid(a.states).all()
+    # the same draw the raw sampler makes for ~3x as many states, thinned
+    pool, _ = raw._sample_valid(PROBLEM, int(np.ceil(3.0 * 60 / raw.oversample)), np.random.default_rng(5))
+    assert np.array_equal(a.states, pool[spread_indices(pool, 60, 0.02)])
+    from lego_core.samplers.thinning import first_per_cell, greedy_thin
+
+    first = first_per_cell(pool, 0.02 / np.sqrt(2))
+    k = len(greedy_thin(pool[first], 0.02, 60))  # kept by the rule; the rest of the 60 is the fill
+    assert k >= 2
+    d = np.linalg.norm(a.states[:k, None] - a.states[None, :k], axis=-1)
+    assert d[~np.eye(k, dtype=bool)].min() >= 0.02
+    assert a.attempts > 60
+    with pytest.raises(ValueError, match="candidates"):
+        load_learned_sampler(path, WORLD, min_spacing=0.02, candidates=0.5)
