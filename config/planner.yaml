@@ -15,7 +15,9 @@
     num_samples: 500
     learned_ratio: 0.3
     # > 0: learned nodes at least this many metres apart, thinned from 3x as many draws (see
-    # lego_core/samplers/thinning.py; it helps on the 2D benchmark, not measured on maps yet).
+    # lego_core/samplers/thinning.py). It helps on the 2D benchmark; on the depot map (200 random
+    # queries, 300 nodes) success stayed 0.985 and cost 15.1 m at 0.25 / 0.5 / 1.0 m while the
+    # median plan time rose from 15.5 to 21-26 ms, so it is off here.
     learned_min_spacing: 0.0
     # r-disc radius in metres; 0.0 = the PRM* radius for the roadmap's size.
     connection_radius: 0.0

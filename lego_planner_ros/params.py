@@ -72,7 +72,7 @@ SPECS: tuple[ParamSpec, ...] = (
               "planner", 0.0, 1.0),
     ParamSpec("learned_min_spacing", 0.0, "Metres; > 0: learned nodes are kept at least this far apart, "
               "thinned in draw order from 3x as many CVAE draws (the 2D benchmark's 0.03 of a unit square "
-              "raised success; not measured on maps, so off).", "sampler", 0.0, 100.0),
+              "raised success; on the depot map it changed nothing but time, so off).", "sampler", 0.0, 100.0),
     ParamSpec("connection_radius", 0.0,
               "r-disc connection radius in metres; 0 = the PRM* radius for the roadmap's size.", "planner",
               0.0, 1e4),

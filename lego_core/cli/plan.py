@@ -54,7 +54,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="share of the roadmap from a learned sampler (the rest: Halton)")
     p.add_argument("--learned-spacing", type=float, default=None,
                    help="keep learned nodes at least this far apart, thinned from 3x as many draws (default: "
-                        "0.03 for --world-seed, as lego-bench; 0 for --map, not measured there)")
+                        "0.03 for --world-seed, as lego-bench; 0 for --map: on the depot map it only cost time)")
     p.add_argument("--num-samples", type=int, default=PlannerConfig.num_samples)
     p.add_argument("--radius", type=float, default=None, help="r-disc connection radius (default: PRM* radius)")
     p.add_argument("--timeout", type=float, default=PlannerConfig.timeout, help="seconds")
