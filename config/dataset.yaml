@@ -31,3 +31,4 @@ extraction:
   cover_batch: 20
   max_cover_rounds: 200
   protect_endpoints: false
+  adversary: edges        # edges (the paper's Algorithm 2) | nodes (the authors' code)

@@ -48,6 +48,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--k", dest="diverse_rounds", type=int, help="diverse-path adversary rounds")
     p.add_argument("--ell", dest="adversary_budget", type=int, help="edges the adversary may invalidate per round")
     p.add_argument("--L", dest="num_shortest_paths", type=int, help="shortest paths the adversary considers")
+    p.add_argument("--adversary", choices=["edges", "nodes"],
+                   help="what the diverse-path adversary removes: edges (the paper's text) or nodes (the authors' code)")
     p.add_argument("--max-attempts", type=int, help="start/goal draws per problem before giving up on it")
     p.add_argument("--problems-per-task", type=int, help="problems per process-pool work unit")
     p.add_argument("--workers", type=int, default=1, help="worker processes (results do not depend on it)")
@@ -78,7 +80,7 @@ def config_from_args(args):
                  "extraction": {"epsilon": args.epsilon, "delta_eta": args.delta_eta,
                                 "max_eta_iterations": args.max_eta_iterations,
                                 "diverse_rounds": args.diverse_rounds, "adversary_budget": args.adversary_budget,
-                                "num_shortest_paths": args.num_shortest_paths}}
+                                "num_shortest_paths": args.num_shortest_paths, "adversary": args.adversary}}
     return load_config(args.config, overrides)
 
 

@@ -64,6 +64,10 @@ class ExtractionConfig:
     protect_endpoints = False
         True: the adversary may not invalidate edges incident to the start or the goal (see
         ``diverse``). False is the paper's algorithm.
+    adversary = "edges"
+        What Algorithm 2's adversary removes: "edges" (the paper's text) or "nodes" (the
+        authors' code: a removed node takes all its edges, so one round closes a narrow gap; start
+        and goal are never removed). See ``diverse`` for what each gives.
     """
 
     epsilon: float = 0.1
@@ -75,8 +79,11 @@ class ExtractionConfig:
     cover_batch: int = 20
     max_cover_rounds: int = 200
     protect_endpoints: bool = False
+    adversary: str = "edges"
 
     def __post_init__(self):
+        if self.adversary not in ("edges", "nodes"):
+            raise ValueError(f"adversary must be 'edges' or 'nodes', got {self.adversary!r}")
         if not (np.isfinite(self.epsilon) and self.epsilon >= 0):
             raise ValueError(f"epsilon must be >= 0, got {self.epsilon}")
         if not (np.isfinite(self.delta_eta) and self.delta_eta > 0):

@@ -30,7 +30,8 @@ the second path already takes the other gap (the property test); with a second g
 the set stays in the first one even after 80 rounds (~100 edges invalidated; 51 edges cross a
 0.04-wide gap). On walls/mixed worlds the set reaches a second route in 10 % of problems with
 k = 4 and 17 % with k = 10. The authors' code invalidates *nodes*, which closes a narrow gap in one
-round; that is not what the paper writes, and it is not done here.
+round; that is not what the paper writes, so it is an option (``ExtractionConfig.adversary =
+"nodes"``, ``lego-dataset --adversary nodes``), not the default.
 """
 from __future__ import annotations
 
@@ -81,15 +82,23 @@ def greedy_adversary(paths: list[np.ndarray], budget: int, forbidden: np.ndarray
 
 
 def diverse_path_set(graphs: ProblemGraphs, config: ExtractionConfig) -> tuple[list[tuple[float, np.ndarray]], dict]:
-    """Algorithm 2 on the problem's dense graph: [(cost, dense vertex path)], cheapest first, and stats."""
+    """Algorithm 2 on the problem's dense graph: [(cost, dense vertex path)], cheapest first, and stats.
+
+    With ``config.adversary == "nodes"`` the adversary, the set cover and ``removed_edges`` work on
+    vertex ids (stats["removed_edges"] then lists removed *nodes*); removing a node removes its edges."""
     g = Graph(graphs.n, graphs.edges, graphs.costs)  # a private copy: edges are removed from it
     s, t = graphs.start, graphs.goal
     first, cost = g.shortest_path(s, t)
     if first is None:
         raise NoPathError("the dense graph does not connect start and goal")
-    forbidden = np.zeros(len(graphs.edges), dtype=bool)
-    if config.protect_endpoints:
-        forbidden[graphs.incident_edges(np.array([s, t]))] = True
+    nodes = config.adversary == "nodes"
+    if nodes:  # the adversary's elements are interior vertices; start and goal stay
+        forbidden = np.zeros(graphs.n, dtype=bool)
+        forbidden[[s, t]] = True
+    else:
+        forbidden = np.zeros(len(graphs.edges), dtype=bool)
+        if config.protect_endpoints:
+            forbidden[graphs.incident_edges(np.array([s, t]))] = True
     result = [(cost, first)]
     stats = {"rounds": 0, "invalidated": [], "knocked_out": [], "removed_edges": [], "stop": "rounds",
              "yen_time_s": 0.0}
@@ -97,16 +106,16 @@ def diverse_path_set(graphs: ProblemGraphs, config: ExtractionConfig) -> tuple[l
         ty = time.perf_counter()
         cands = k_shortest_paths(g, s, t, config.num_shortest_paths)
         stats["yen_time_s"] += time.perf_counter() - ty
-        edge_paths = [g.path_edges(p) for _, p in cands]
-        chosen, m = greedy_adversary(edge_paths, config.adversary_budget, forbidden)
+        elements = [np.asarray(p, dtype=np.int64) if nodes else g.path_edges(p) for _, p in cands]
+        chosen, m = greedy_adversary(elements, config.adversary_budget, forbidden)
         if m:
-            cover = greedy_set_cover(edge_paths[:m], forbidden)
+            cover = greedy_set_cover(elements[:m], forbidden)
             if len(cover) < len(chosen):
                 chosen = cover
         if not chosen:
             stats["stop"] = "nothing to invalidate"
             break
-        g.remove_edges(np.array(chosen))
+        g.remove_edges(graphs.incident_edges(np.array(chosen)) if nodes else np.array(chosen))
         stats["rounds"] += 1
         stats["invalidated"].append(len(chosen))
         stats["knocked_out"].append(m)
