@@ -31,7 +31,12 @@ the set stays in the first one even after 80 rounds (~100 edges invalidated; 51 
 0.04-wide gap). On walls/mixed worlds the set reaches a second route in 10 % of problems with
 k = 4 and 17 % with k = 10. The authors' code invalidates *nodes*, which closes a narrow gap in one
 round; that is not what the paper writes, so it is an option (``ExtractionConfig.adversary =
-"nodes"``, ``lego-dataset --adversary nodes``), not the default.
+"nodes"``, ``lego-dataset --adversary nodes``), not the default. Measured with it: on r = 0.1
+graphs a gap 0.04 wide is crossed by edges between nodes on either side, so removing one node does
+not close it; each round removes the one node the near-duplicates share (at the gap's mouth), the
+costs rise faster than with edges (round 19: 1.063 against 1.018 c(xi*)), and a second gap 1.5x
+costlier is reached in round 20 (edges: not in 20 rounds). Test:
+``test_node_adversary_reaches_a_costlier_second_gap``.
 """
 from __future__ import annotations
 

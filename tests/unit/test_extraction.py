@@ -322,3 +322,35 @@ def test_config_validation():
     with pytest.raises(ValueError, match="unknown extraction config keys"):
         ExtractionConfig.from_dict({"epsilon": 0.1, "bogus": 1})
     assert ExtractionConfig.from_dict(CFG.to_dict()) == CFG
+
+
+def test_node_adversary_reaches_a_costlier_second_gap(two_gaps):
+    """adversary='nodes' (the authors' code): each round removes the node the near-duplicate paths
+    share (one at the gap's mouth), costs rise faster than with edges, and after 20 rounds the set
+    reaches the second gap (a 1.5x detour); the edge adversary (the paper's text) is still in the
+    first gap then."""
+    world, wg = two_gaps
+    prob = Problem(world, [0.2, 0.35], [0.8, 0.35])  # the 0.3 gap is on the way, the 0.7 one a detour
+    graphs = prepare(prob, wg.dense, wg.sparse)
+    gaps = [0.3, 0.7]
+    by_nodes, stats = diverse_path_set(graphs, ExtractionConfig(adversary="nodes", diverse_rounds=20))
+    by_edges, _ = diverse_path_set(graphs, ExtractionConfig(adversary="edges", diverse_rounds=20))
+    assert _gap_index(graphs.vertices[by_nodes[0][1]], gaps) == 0
+    assert {_gap_index(graphs.vertices[p], gaps) for _, p in by_nodes} == {0, 1}
+    assert {_gap_index(graphs.vertices[p], gaps) for _, p in by_edges} == {0}
+    detour = min(c for c, p in by_nodes if _gap_index(graphs.vertices[p], gaps) == 1)
+    assert detour > 1.4 * by_nodes[0][0]
+    assert by_nodes[-2][0] > by_edges[-1][0]  # the node adversary's near-duplicates get costlier faster
+    # removed elements are nodes, never start or goal, and no later path uses a removed node
+    removed = {v for r in stats["removed_edges"] for v in r}
+    assert graphs.start not in removed and graphs.goal not in removed
+    for k, (_, p) in enumerate(by_nodes[1:], start=1):
+        gone = {v for r in stats["removed_edges"][:k] for v in r}
+        assert not gone & set(p.tolist())
+    costs = [c for c, _ in by_nodes]
+    assert costs == sorted(costs) and len({tuple(p.tolist()) for _, p in by_nodes}) == len(by_nodes)
+
+
+def test_unknown_adversary_is_refused():
+    with pytest.raises(ValueError, match="adversary"):
+        ExtractionConfig(adversary="regions")
