@@ -36,6 +36,7 @@ from lego_core.graphs.roadmap import default_radius
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.problem import Problem
 from lego_core.samplers.classic import CLASSIC_SAMPLERS, make_classic_sampler
+from lego_core.samplers.thinning import WALL_WORLD_SPACING
 from lego_core.search import shortest_path
 
 TEST_SEED_BASE = 1_000_000
@@ -55,7 +56,7 @@ class BenchConfig:
     #: learned nodes at least this far apart (greedy thinning of ``learned_candidates`` x as many
     #: draws; lego_core/samplers/thinning.py): measured best of 0.02-0.05 for every learned model
     #: here (small gaps, 400 problems: lego 0.86 -> 0.92). 0 = the raw CVAE draw (the paper).
-    learned_spacing: float = 0.03
+    learned_spacing: float = WALL_WORLD_SPACING
     learned_candidates: float = 3.0
     #: One r-disc radius for every graph of the 2D experiments: the dense graph's, the extraction's
     #: sparse graph's and the benchmark roadmaps' (so a LEGO target is a node *this* roadmap needs).

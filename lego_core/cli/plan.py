@@ -18,12 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lego_core.bench.experiments import BenchConfig
 from lego_core.domains.map_files import MapFileError
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.domains.point2d import WorldConfig, generate_world
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.samplers.classic import CLASSIC_SAMPLERS, HaltonSampler, make_classic_sampler
+from lego_core.samplers.thinning import WALL_WORLD_SPACING
 
 LEARNED_SAMPLERS = ("lego", "sp", "bottleneck", "diverse")
 PROJECT_ROOT = Path(__file__).resolve().parents[2]
@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         try:
             spacing = args.learned_spacing
             if spacing is None:
-                spacing = BenchConfig.learned_spacing if args.map is None else 0.0
+                spacing = WALL_WORLD_SPACING if args.map is None else 0.0
             sampler = load_learned_sampler(path, domain, name=args.sampler, min_spacing=spacing)
             if sampler.last_note:
                 print(f"lego-plan: note: {sampler.last_note}", file=sys.stderr)

@@ -26,6 +26,10 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import cKDTree
 
+#: The spacing the 2D benchmark and ``lego-plan --world-seed`` use (unit square, r = 0.1): the best
+#: of 0.02-0.05 measured above. Maps have none by default (on the depot map it only cost time).
+WALL_WORLD_SPACING = 0.03
+
 
 def greedy_thin(states: np.ndarray, min_spacing: float, n: int | None = None) -> np.ndarray:
     """Indices (ascending) of the states the sequential rule keeps: state i is kept unless a kept
@@ -57,15 +61,6 @@ def greedy_thin(states: np.ndarray, min_spacing: float, n: int | None = None) ->
         state[undecided & ~waiting] = KEPT
     keep = np.flatnonzero(state == KEPT)
     return keep if n is None else keep[:n]
-
-
-def greedy_thin_reference(states: np.ndarray, min_spacing: float) -> np.ndarray:
-    """The sequential rule as a plain loop (for tests)."""
-    kept: list[int] = []
-    for i, s in enumerate(np.asarray(states, dtype=float)):
-        if all(np.linalg.norm(s - states[j]) >= min_spacing for j in kept):
-            kept.append(i)
-    return np.asarray(kept, dtype=np.int64)
 
 
 def first_per_cell(states: np.ndarray, cell: float) -> np.ndarray:

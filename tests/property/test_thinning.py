@@ -3,7 +3,16 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from lego_core.samplers.thinning import greedy_thin, greedy_thin_reference, thin_to
+from lego_core.samplers.thinning import greedy_thin, thin_to
+
+
+def greedy_thin_reference(states, min_spacing):
+    """The sequential rule as a plain loop."""
+    kept = []
+    for i, s in enumerate(np.asarray(states, dtype=float)):
+        if all(np.linalg.norm(s - states[j]) >= min_spacing for j in kept):
+            kept.append(i)
+    return np.asarray(kept, dtype=np.int64)
 
 
 @pytest.mark.parametrize("seed", range(150))
