@@ -24,8 +24,9 @@ Design:
     latest goal wins), and service results are published (path on ``plan``, roadmap markers) by
     another worker (the latest result wins), so no callback waits for a plan it did not ask for
     and no service reply waits for publishing.
-  * Replies. A reply the rmw drops because the client's response reader is not discovered yet
-    (a first call on a busy machine) is resent for up to reply_retry_timeout (reply_retry.py).
+  * Replies. A reply of any of the node's services (plan_path, get_plan and the parameter
+    services) that the rmw drops because the client's response reader is not discovered yet (a
+    first call on a busy machine) is resent for up to reply_retry_timeout (reply_retry.py).
   * Errors. Every failure is a PlanPath error code with a message (get_plan: an empty path and a
     warning); no exception leaves a callback.
   * Shutdown. rclpy's signal handlers turn SIGINT/SIGTERM into a context shutdown; ``main`` stops
@@ -179,9 +180,11 @@ class LegoPlannerNode(Node):
         # at most VIZ_INTERVAL between publications: markers of big roadmaps cost tens of ms of GIL
         self._viz_worker = LatestWorker("plan_publisher", self._publish_visuals, self.get_logger(),
                                         min_interval=VIZ_INTERVAL)
-        for srv_type, name, callback in ((PlanPath, "plan_path", self._srv_plan_path),
-                                         (GetPlan, "get_plan", self._srv_get_plan)):
-            service = self.create_service(srv_type, name, callback, callback_group=self._service_group)
+        self.create_service(PlanPath, "plan_path", self._srv_plan_path, callback_group=self._service_group)
+        self.create_service(GetPlan, "get_plan", self._srv_get_plan, callback_group=self._service_group)
+        # every service of the node: ours and rclpy's parameter services (a parameter client that
+        # calls right after discovery loses its reply the same way)
+        for service in self.services:
             retry_replies(service, lambda: self._settings.reply_retry_timeout, self.get_logger())
         s = self._settings
         self.get_logger().info(

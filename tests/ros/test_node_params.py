@@ -284,6 +284,22 @@ def test_reply_to_an_undiscoverable_client_is_resent_then_dropped(node):
             deaf.remove_pending_request(f)
     finally:
         h.session.node.destroy_client(deaf)
+    # the same for rclpy's parameter services of the node
+    from rclpy.parameter_client import AsyncParameterClient
+
+    deaf_params = AsyncParameterClient(h.session.node, "lego_planner",
+                                       qos_profile=QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    futures, end = [], time.monotonic() + 30.0
+    while "get_parameters: reply dropped" not in read_log(h.log) and time.monotonic() < end:
+        futures.append(deaf_params.get_parameters(["seed"]))
+        h.session.spin_until(lambda: "get_parameters: reply dropped" in read_log(h.log), 1.0)
+    wait_log(h.log, r"lego_planner/get_parameters: reply dropped after \d+ attempts", timeout=5.0)
+    assert not any(f.done() for f in futures)
+    for f in futures:
+        deaf_params._get_parameter_client.remove_pending_request(f)
+    for client in list(h.session.node.clients):  # AsyncParameterClient has no destroy()
+        if client.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL:
+            h.session.node.destroy_client(client)
     assert all(r.successful for r in set_params(h, reply_retry_timeout=10.0))
     assert h.session.call(h.plan_path, request()).error_code == 0  # the node goes on serving
 
