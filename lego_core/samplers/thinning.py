@@ -36,11 +36,9 @@ def greedy_thin(states: np.ndarray, min_spacing: float, n: int | None = None) ->
     state j < i lies closer than ``min_spacing`` (Euclidean). ``n``: only the first n kept."""
     states = np.asarray(states, dtype=float)
     m = len(states)
-    if m == 0 or min_spacing <= 0:
-        keep = np.arange(m)
-        return keep if n is None else keep[:n]
-    pairs = cKDTree(states).query_pairs(np.nextafter(min_spacing, 0.0), output_type="ndarray")
-    if len(pairs) == 0:
+    pairs = (cKDTree(states).query_pairs(np.nextafter(min_spacing, 0.0), output_type="ndarray")
+             if m and min_spacing > 0 else np.zeros((0, 2), dtype=np.int64))
+    if len(pairs) == 0:  # nothing conflicts: every state is kept
         keep = np.arange(m)
         return keep if n is None else keep[:n]
     lo, hi = pairs.min(axis=1), pairs.max(axis=1)  # query_pairs gives i < j, but do not rely on it
