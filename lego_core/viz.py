@@ -245,3 +245,54 @@ def save_chain_png(domain, path, out_png, learned=None, title: str | None = None
         draw_chain(domain, ax, start=q, title=f"{i / max(len(poses) - 1, 1):.0%} of the path")
         ax.set_xticks([]), ax.set_yticks([])
     return _save(fig, out_png)
+
+
+def save_tradeoff_png(panels: list[dict], out_png, title: str = "") -> Path:
+    """Time against cost (``bench.tradeoff``): one panel per test set, median time to a solution (x,
+    log scale) against mean normalized cost (y); a curve per sampler row through its roadmap sizes
+    (labelled with N; ``+anytime`` solid, fixed roadmaps dashed), each peer one marker."""
+    plt = _pyplot()
+    cols = min(4, max(1, len(panels)))
+    rows = (len(panels) + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), dpi=110, squeeze=False)
+    cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours: dict = {}
+    markers = "s^vDP*Xo"
+    for ax, panel in zip(axes.ravel(), panels):
+        curves: dict = {}
+        peers = []
+        for r in panel["rows"]:
+            if r.get("status", "ok") != "ok" or r.get("plan_time_s_median") is None \
+                    or r.get("normalized_cost_mean") is None:
+                continue
+            (curves.setdefault(r["method"], []) if r.get("kind") == "sampler" else peers).append(r)
+        for name, pts in curves.items():
+            pts = sorted(pts, key=lambda r: r["num_samples"])
+            base = name.split("+")[0]
+            colour = colours.setdefault(base, cycle[len(colours) % len(cycle)])
+            xs = [p["plan_time_s_median"] * 1e3 for p in pts]
+            ys = [p["normalized_cost_mean"] for p in pts]
+            ax.plot(xs, ys, "-o" if name.endswith("+anytime") else "--o", color=colour, ms=4, lw=1.4, label=name,
+                    alpha=1.0 if name.endswith("+anytime") else 0.6)
+            for x, y, p in zip(xs, ys, pts):
+                ax.annotate(str(p["num_samples"]), (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
+        for i, p in enumerate(peers):
+            colour = colours.setdefault(p["method"], cycle[len(colours) % len(cycle)])
+            ax.plot([p["plan_time_s_median"] * 1e3], [p["normalized_cost_mean"]], markers[i % len(markers)],
+                    color=colour, ms=7, label=p["method"], linestyle="none")
+        no_model = sorted({r["method"] for r in panel["rows"] if r.get("status") == "no model"})
+        ax.set_xscale("log")
+        from matplotlib.ticker import FuncFormatter, NullFormatter
+
+        ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
+        ax.xaxis.set_minor_formatter(NullFormatter())
+        ax.set_xlabel("median time to a solution (ms)")
+        ax.set_ylabel("mean normalized cost")
+        ax.set_title(panel["name"] + (f"\n(no model: {', '.join(no_model)})" if no_model else ""), fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=6, loc="best")
+    for ax in axes.ravel()[len(panels):]:
+        ax.axis("off")
+    if title:
+        fig.suptitle(title, fontsize=9)
+    return _save(fig, out_png)

@@ -82,13 +82,25 @@ class BenchConfig(ConfigMixin):
     model_paths: dict = field(default_factory=dict)  # sampler name -> checkpoint path overrides
     seed: int = 0
     sample_time_n: int = 200
+    #: roadmap sizes of a time-vs-cost run (bench/tradeoff.py); empty: one table at num_samples
+    sizes: tuple[int, ...] = ()
+    #: the maps family (domain "maps"): test maps, paths or KIND@SEED (bench/map_problems.py)
+    maps: tuple[str, ...] = ()
+    robot_radius: float = 0.2
+    #: shortcut every path (ours and the peers'), as the node does; the paper's protocol: off
+    shortcut: bool = False
 
     def validate(self) -> None:
         self.samplers, self.peers = tuple(self.samplers), tuple(self.peers)
+        self.sizes, self.maps = tuple(int(n) for n in self.sizes), tuple(self.maps)
         self.model_paths = dict(self.model_paths or {})
-        if not domain_entry(self.domain).generated:
-            raise ValueError(f"the benchmark needs a generated domain ({', '.join(domain_names(generated_only=True))}), "
-                             f"got {self.domain!r}")
+        if not (domain_entry(self.domain).generated or domain_entry(self.domain).bench_defaults.get("runner")):
+            raise ValueError(f"the benchmark needs a generated domain ({', '.join(domain_names(generated_only=True))}) "
+                             f"or a benchmark family (maps), got {self.domain!r}")
+        if any(n < 1 for n in self.sizes):
+            raise ValueError(f"sizes must be >= 1, got {list(self.sizes)}")
+        if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
+            raise ValueError(f"robot_radius must be >= 0, got {self.robot_radius}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):
             raise ValueError(f"unknown gap class {self.gap!r}; choose from {(*GAP_WIDTHS, 'mixed')}")
         if self.family not in FAMILIES:

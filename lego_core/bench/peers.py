@@ -72,12 +72,12 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
     elapsed = time.perf_counter() - t0
     exact = bool(pdef.hasExactSolution()) if hasattr(pdef, "hasExactSolution") else "Exact" in str(status)
     if not exact:
-        return {"success": False, "time_s": elapsed, "cost": None}
+        return {"success": False, "time_s": elapsed, "cost": None, "path": None}
     path = pdef.getSolutionPath()
     states = np.array([[path.getState(k)[i] for i in range(dim)] for k in range(path.getStateCount())])
     ok = bool(domain.edges_valid(states[:-1], states[1:]).all())
     cost = float(np.linalg.norm(np.diff(states, axis=0), axis=1).sum())
-    return {"success": ok, "time_s": elapsed, "cost": cost if ok else None}
+    return {"success": ok, "time_s": elapsed, "cost": cost if ok else None, "path": states.tolist() if ok else None}
 
 
 def _job(args):

@@ -3,12 +3,19 @@
   lego-bench --domain 2d --gap small --samplers halton,gaussian,rbb,maprm,wis,sp,lego \\
              --problems 100 --num-samples 500 [--corrupt walls+squares|squares] \\
              [--peers ompl] [--ratio-sweep 0.1,0.3,0.5,1.0] [--json out.json] [--md out.md] [--png-dir dir]
+
+Time against cost over roadmap sizes (lego_core/bench/tradeoff.py; --png-dir gets tradeoff.png):
+
+  lego-bench --sizes 100,200,500,1000 --gaps small,medium,large --samplers halton,sp,lego \\
+             --peers ompl-prmstar,ompl-rrtconnect --json t.json --md t.md --png-dir out
+  lego-bench --domain maps --maps maps/depot.yaml,office@900000 --problems 20 --peers ompl-rrtconnect
 """
 from __future__ import annotations
 
 import argparse
 import shlex
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from lego_core.bench.experiments import BenchConfig, run_benchmark
@@ -21,13 +28,20 @@ from lego_core.samplers.registry import sampler_names
 def build_parser() -> argparse.ArgumentParser:
     d = BenchConfig()
     p = argparse.ArgumentParser(prog="lego-bench", description=__doc__.split("\n\n")[0])
-    p.add_argument("--domain", default="2d", choices=list(domain_names(generated_only=True)),
-                   help="generated worlds of a registered domain (lego_core/domains/registry.py)")
+    p.add_argument("--domain", default="2d", choices=bench_domains(),
+                   help="generated worlds of a registered domain, or the maps family (lego_core/domains/registry.py)")
     p.add_argument("--gap", default=d.gap, choices=["large", "medium", "small", "mixed"])
     p.add_argument("--samplers", default=None,
                    help="comma list of " + ",".join(sampler_names()) + " (a learned one may end in +anytime; "
                         f"default {','.join(d.samplers)}, or the domain's)")
-    p.add_argument("--problems", type=int, default=d.problems)
+    p.add_argument("--problems", type=int, default=None, help=f"test problems (maps: per map; default {d.problems}, "
+                   "or the domain's)")
+    p.add_argument("--sizes", default=None, help="comma list of roadmap sizes: a time-vs-cost run (maps: default "
+                   "100,200,500,1000)")
+    p.add_argument("--gaps", default=None, help="time-vs-cost run: comma list of gap classes (default: --gap)")
+    p.add_argument("--maps", default=None, help="maps family: comma list of map YAML files and generated test "
+                   "maps KIND@SEED (seed >= 900000; default: the domain's list)")
+    p.add_argument("--robot-radius", type=float, default=None, help="maps family: robot radius (m; default 0.2)")
     p.add_argument("--problems-per-world", type=int, default=d.problems_per_world)
     p.add_argument("--num-samples", type=int, default=d.num_samples)
     p.add_argument("--learned-ratio", type=float, default=d.learned_ratio,
@@ -45,7 +59,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--corrupt", choices=["walls+squares", "squares"], default=None,
                    help="test on a corrupted family (train/test mismatch, the paper's Fig. 7)")
     p.add_argument("--peers", default="", help="'ompl' (PRM, PRMstar, RRTConnect) or a comma list of " + ",".join(PEERS))
-    p.add_argument("--time-budget", type=float, default=d.time_budget, help="seconds, for peers and +anytime rows")
+    p.add_argument("--time-budget", type=float, default=None,
+                   help=f"seconds, for peers and +anytime rows (default {d.time_budget}, or the domain's)")
     p.add_argument("--no-anytime-rows", action="store_true")
     p.add_argument("--ratio-sweep", default="", help="comma list of learned ratios p to sweep")
     p.add_argument("--models-dir", default=d.models_dir)
@@ -57,6 +72,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--png-dir", type=Path)
     p.add_argument("--quiet", action="store_true", help="no progress bars")
     return p
+
+
+def bench_domains() -> list[str]:
+    """Generated domains, and benchmark families (a ``runner`` in their bench_defaults)."""
+    return [n for n in domain_names() if domain_entry(n).generated or domain_entry(n).bench_defaults.get("runner")]
+
+
+def _int_list(text: str, what: str) -> tuple[int, ...]:
+    try:
+        values = tuple(int(x) for x in text.split(",") if x.strip())
+    except ValueError:
+        raise ValueError(f"{what} takes a comma list of integers, got {text!r}") from None
+    if not values:
+        raise ValueError(f"{what} is empty")
+    return values
 
 
 def main(argv=None) -> int:
@@ -81,15 +111,22 @@ def main(argv=None) -> int:
     radius = args.radius if args.radius is not None else domain["radius"]
     samplers = args.samplers.split(",") if args.samplers is not None else domain["samplers"]
     spacing = args.learned_spacing if args.learned_spacing is not None else domain["learned_spacing"]
+    gaps = [g.strip() for g in (args.gaps or args.gap).split(",") if g.strip()]
     try:
-        cfg = BenchConfig(domain=args.domain, gap=args.gap, family=args.corrupt or "walls",
+        sizes = _int_list(args.sizes, "--sizes") if args.sizes else tuple(domain["sizes"])
+        maps = tuple(m.strip() for m in args.maps.split(",") if m.strip()) if args.maps else tuple(domain["maps"])
+        cfg = BenchConfig(domain=args.domain, gap=gaps[0], family=args.corrupt or "walls",
                           samplers=tuple(s.strip() for s in samplers if s.strip()),
-                          problems=args.problems, problems_per_world=args.problems_per_world,
+                          problems=args.problems or domain["problems"], problems_per_world=args.problems_per_world,
                           num_samples=args.num_samples, learned_ratio=args.learned_ratio, radius=radius or None,
                           dense_nodes=args.dense_nodes or domain["dense_nodes"], dense_radius=domain["dense_radius"],
                           learned_spacing=spacing, learned_candidates=args.learned_candidates,
-                          time_budget=args.time_budget, anytime_rows=not args.no_anytime_rows, peers=peers,
-                          models_dir=args.models_dir, model_paths=models, seed=args.seed)
+                          time_budget=args.time_budget or domain["time_budget"], anytime_rows=not args.no_anytime_rows, peers=peers,
+                          models_dir=args.models_dir, model_paths=models, seed=args.seed, sizes=sizes, maps=maps,
+                          robot_radius=args.robot_radius if args.robot_radius is not None else domain["robot_radius"],
+                          shortcut=domain["shortcut"])
+        for g in gaps:
+            replace(cfg, gap=g)  # validates each gap class
     except ValueError as exc:
         print(f"lego-bench: {exc}", file=sys.stderr)
         return 2
@@ -97,6 +134,8 @@ def main(argv=None) -> int:
     import torch
 
     torch.set_num_threads(1)
+    if cfg.sizes:
+        return _tradeoff(cfg, gaps, args, argv)
     try:
         result = run_benchmark(cfg, ratio_sweep=sweep, progress=not args.quiet, peer_workers=args.workers,
                                keep_first=args.png_dir is not None)
@@ -120,6 +159,33 @@ def main(argv=None) -> int:
     if args.png_dir:
         for p in write_pngs(result, args.png_dir):
             print(f"wrote {p}")
+    return 0
+
+
+def _tradeoff(cfg: BenchConfig, gaps: list[str], args, argv) -> int:
+    """A time-vs-cost run: tables, verdicts, JSON, Markdown, the plot."""
+    from lego_core.bench.tradeoff import run_tradeoff
+    from lego_core.bench.tradeoff_report import print_report, write_json as write_tradeoff_json, write_markdown as \
+        write_tradeoff_md, write_plot
+
+    try:
+        result = run_tradeoff(cfg, gaps, progress=not args.quiet, peer_workers=args.workers)
+    except (FileNotFoundError, ValueError, RuntimeError) as exc:
+        print(f"lego-bench: {exc}", file=sys.stderr)
+        return 2
+    result["command"] = "lego-bench " + " ".join(shlex.quote(a) for a in (argv if argv is not None else sys.argv[1:]))
+    print_report(result)
+    print(f"\n({result['wall_time_s']:.0f} s)")
+    plot = None
+    if args.png_dir:
+        plot = write_plot(result, args.png_dir / "tradeoff.png")
+        print(f"wrote {plot}")
+    if args.json:
+        write_tradeoff_json(result, args.json)
+        print(f"wrote {args.json}")
+    if args.md:
+        write_tradeoff_md(result, args.md, result["command"], plot)
+        print(f"wrote {args.md}")
     return 0
 
 

@@ -90,6 +90,17 @@ register(DomainEntry("2d", _build_2d, world_config=_config_2d,
                      summary="point robot in the unit square among walls with gaps (the paper's R^2)"))
 register(DomainEntry("map", _build_map, generated=False, count_free_nodes=True,
                      summary="map_server map files, obstacles inflated by the robot radius"))
+#: The maps benchmark family (``lego-bench --domain maps``, lego_core/bench/tradeoff.py): map files
+#: and generated test maps (seeds >= 900000, never training maps), worlds built like "map".
+#: Settings: the node's (PRM* radius, no thinning, shortcut, 2 s budget, robot radius 0.2 m).
+register(DomainEntry("maps", _build_map, generated=False, count_free_nodes=True,
+                     bench_defaults={"runner": "maps", "radius": 0.0, "learned_spacing": 0.0, "shortcut": True,
+                                     "time_budget": 2.0, "problems": 20, "robot_radius": 0.2,
+                                     "samplers": ("halton", "sp", "lego"), "sizes": (100, 200, 500, 1000),
+                                     "maps": tuple(f"{k}@900000" for k in ("office", "warehouse", "maze", "rooms",
+                                                                           "hall", "cave"))
+                                     + ("maps/depot.yaml", "maps/tb3_sandbox.yaml")},
+                     summary="benchmark family: map files and generated test maps (lego-bench --domain maps)"))
 
 
 #: The benchmark's samplers on the chains: those defined in their C-space (maprm and wis draw from
