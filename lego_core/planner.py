@@ -84,6 +84,12 @@ class PlannerConfig(ConfigMixin):
     #: targets, and on the bundled maps it is faster and shorter than the learned sampler
     #: (docs/measurements.md, "Maps: the planner's roadmap modes").
     roadmap: str = "map"
+    #: The r-disc radius of learned nodes, as a fraction of the roadmap's radius (start, goal and
+    #: Halton nodes keep the full one). A learned model puts its nodes close together where it
+    #: expects a bottleneck, so the full radius gives each one many short edges by walls, which
+    #: LazySP checks and finds blocked; on the depot map 0.5 cut the edges a learned query checks
+    #: ~4x at the same path cost (docs/measurements.md, "Time vs cost benchmarks"). 1.0: the paper.
+    learned_radius_scale: float = 1.0
 
     def validate(self) -> None:
         if self.num_samples < 0:
@@ -98,6 +104,8 @@ class PlannerConfig(ConfigMixin):
             raise ValueError(f"timeout must be > 0, got {self.timeout}")
         if self.densify_batch <= 0:
             raise ValueError(f"densify_batch must be > 0, got {self.densify_batch}")
+        if not (np.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
+            raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
         if self.goal_tolerance < 0:
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
         if self.roadmap not in ROADMAPS:
@@ -351,7 +359,12 @@ class Planner:
         tr = time.perf_counter()
         kinds = np.concatenate([np.full(len(states), VertexKind.SAMPLED, dtype=np.int8),
                                 np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
-        new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
+        if cfg.learned_radius_scale < 1 and self.sampler.learned and len(states):  # learned nodes: their radius
+            new = np.concatenate([
+                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * cfg.learned_radius_scale),
+                rm.add_vertices(np.vstack([start[None], goal[None]]), kinds[-2:], cost_fn=d.edge_cost)])
+        else:
+            new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
         s_idx, g_idx = int(new[-2]), int(new[-1])
         stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly

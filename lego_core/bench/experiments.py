@@ -89,6 +89,8 @@ class BenchConfig(ConfigMixin):
     robot_radius: float = 0.2
     #: shortcut every path (ours and the peers'), as the node does; the paper's protocol: off
     shortcut: bool = False
+    #: PlannerConfig.learned_radius_scale: learned nodes' r-disc radius over the roadmap's (1: the paper)
+    learned_radius_scale: float = 1.0
 
     def validate(self) -> None:
         self.samplers, self.peers = tuple(self.samplers), tuple(self.peers)
@@ -99,6 +101,8 @@ class BenchConfig(ConfigMixin):
                              f"or a benchmark family (maps), got {self.domain!r}")
         if any(n < 1 for n in self.sizes):
             raise ValueError(f"sizes must be >= 1, got {list(self.sizes)}")
+        if not (math.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
+            raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
         if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
             raise ValueError(f"robot_radius must be >= 0, got {self.robot_radius}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):
@@ -211,7 +215,8 @@ def protocol_config(cfg: BenchConfig, share: float, anytime: bool) -> PlannerCon
     sampled roadmap only."""
     return PlannerConfig(num_samples=cfg.num_samples, sampler_ratio=share, connection_radius=cfg.connection_radius(),
                          anytime=anytime, timeout=cfg.time_budget if anytime else 60.0, shortcut=False,
-                         goal_tolerance=0.0, seed=cfg.seed, roadmap="sampled")
+                         goal_tolerance=0.0, seed=cfg.seed, roadmap="sampled",
+                         learned_radius_scale=cfg.learned_radius_scale)
 
 
 def run_sampler_row(cfg: BenchConfig, name: str, problems: list[TestProblem], ratio: float | None = None,

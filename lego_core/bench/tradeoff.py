@@ -123,7 +123,8 @@ def map_planner_config(cfg: BenchConfig, n: int, share: float, anytime: bool, ro
 
     return PlannerConfig(num_samples=n, sampler_ratio=share, connection_radius=cfg.radius or None,
                          anytime=anytime, timeout=cfg.time_budget if anytime else 60.0, shortcut=cfg.shortcut,
-                         goal_tolerance=0.0, seed=cfg.seed, roadmap=roadmap)
+                         goal_tolerance=0.0, seed=cfg.seed, roadmap=roadmap,
+                         learned_radius_scale=cfg.learned_radius_scale)
 
 
 def _plan_all(planner, queries, seed: int) -> list[tuple[bool, float, float | None]]:

@@ -49,6 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learned-spacing", type=float, default=None,
                    help=f"keep learned nodes at least this far apart (greedy thinning in draw order; 0 = off, "
                         f"the paper's raw draw; default {d.learned_spacing}, or the domain's)")
+    p.add_argument("--learned-radius-scale", type=float, default=None,
+                   help="learned nodes' r-disc radius as a fraction of the roadmap's (default 1: the paper, "
+                        "or the domain's; maps 0.35)")
     p.add_argument("--learned-candidates", type=float, default=d.learned_candidates,
                    help="draws per kept learned node when thinning (>= 1)")
     p.add_argument("--radius", type=float, default=None,
@@ -124,7 +127,8 @@ def main(argv=None) -> int:
                           time_budget=args.time_budget or domain["time_budget"], anytime_rows=not args.no_anytime_rows, peers=peers,
                           models_dir=args.models_dir, model_paths=models, seed=args.seed, sizes=sizes, maps=maps,
                           robot_radius=args.robot_radius if args.robot_radius is not None else domain["robot_radius"],
-                          shortcut=domain["shortcut"])
+                          shortcut=domain["shortcut"],
+                          learned_radius_scale=args.learned_radius_scale or domain["learned_radius_scale"])
         for g in gaps:
             replace(cfg, gap=g)  # validates each gap class
     except ValueError as exc:
