@@ -250,13 +250,16 @@ def save_chain_png(domain, path, out_png, learned=None, title: str | None = None
 def save_tradeoff_png(panels: list[dict], out_png, title: str = "") -> Path:
     """Time against cost (``bench.tradeoff``): one panel per test set, median time to a solution (x,
     log scale) against mean normalized cost (y); a curve per sampler row through its roadmap sizes
-    (labelled with N; ``+anytime`` solid, fixed roadmaps dashed), each peer one marker."""
+    (labelled with N; ``+anytime`` solid; a fixed-roadmap curve, dashed, only for a sampler without
+    its ``+anytime`` rows), each peer one marker; hollow
+    markers: success below 0.95 (their time and cost are over the solved problems only)."""
     plt = _pyplot()
     cols = min(4, max(1, len(panels)))
     rows = (len(panels) + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(4.6 * cols, 3.9 * rows), dpi=110, squeeze=False)
     cycle = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    colours: dict = {}
+    colours: dict = {}  # one colour per sampler / peer across the panels
+    peer_markers: dict = {}
     markers = "s^vDP*Xo"
     for ax, panel in zip(axes.ravel(), panels):
         curves: dict = {}
@@ -267,25 +270,31 @@ def save_tradeoff_png(panels: list[dict], out_png, title: str = "") -> Path:
                 continue
             (curves.setdefault(r["method"], []) if r.get("kind") == "sampler" else peers).append(r)
         for name, pts in curves.items():
+            if name + "+anytime" in curves:  # the densifying curve is the one a user gets; the table has both
+                continue
             pts = sorted(pts, key=lambda r: r["num_samples"])
             base = name.split("+")[0]
             colour = colours.setdefault(base, cycle[len(colours) % len(cycle)])
             xs = [p["plan_time_s_median"] * 1e3 for p in pts]
             ys = [p["normalized_cost_mean"] for p in pts]
-            ax.plot(xs, ys, "-o" if name.endswith("+anytime") else "--o", color=colour, ms=4, lw=1.4, label=name,
+            ax.plot(xs, ys, "-" if name.endswith("+anytime") else "--", color=colour, lw=1.4, label=name,
                     alpha=1.0 if name.endswith("+anytime") else 0.6)
             for x, y, p in zip(xs, ys, pts):
+                ax.plot([x], [y], "o", ms=4, color=colour, mfc=colour if p["success_rate"] >= 0.95 else "none")
                 ax.annotate(str(p["num_samples"]), (x, y), fontsize=6, xytext=(2, 2), textcoords="offset points")
-        for i, p in enumerate(peers):
+        for p in peers:
             colour = colours.setdefault(p["method"], cycle[len(colours) % len(cycle)])
-            ax.plot([p["plan_time_s_median"] * 1e3], [p["normalized_cost_mean"]], markers[i % len(markers)],
-                    color=colour, ms=7, label=p["method"], linestyle="none")
+            marker = peer_markers.setdefault(p["method"], markers[len(peer_markers) % len(markers)])
+            ax.plot([p["plan_time_s_median"] * 1e3], [p["normalized_cost_mean"]], marker, color=colour, ms=7,
+                    mfc=colour if p["success_rate"] >= 0.95 else "none", label=p["method"], linestyle="none")
         no_model = sorted({r["method"] for r in panel["rows"] if r.get("status") == "no model"})
         ax.set_xscale("log")
-        from matplotlib.ticker import FuncFormatter, NullFormatter
+        from matplotlib.ticker import FuncFormatter
 
         ax.xaxis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))
-        ax.xaxis.set_minor_formatter(NullFormatter())
+        # minor ticks labelled at 2 and 5 x 10^k, so a panel within one decade still has numbers
+        ax.xaxis.set_minor_formatter(FuncFormatter(
+            lambda v, _: f"{v:g}" if v > 0 and round(v / 10 ** np.floor(np.log10(v))) in (2, 5) else ""))
         ax.set_xlabel("median time to a solution (ms)")
         ax.set_ylabel("mean normalized cost")
         ax.set_title(panel["name"] + (f"\n(no model: {', '.join(no_model)})" if no_model else ""), fontsize=8)

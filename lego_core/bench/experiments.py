@@ -91,6 +91,8 @@ class BenchConfig(ConfigMixin):
     shortcut: bool = False
     #: PlannerConfig.learned_radius_scale: learned nodes' r-disc radius over the roadmap's (1: the paper)
     learned_radius_scale: float = 1.0
+    #: the learned decoder's precision (samplers/learned.py DECODER_PRECISIONS; maps: bfloat16)
+    decoder_precision: str = "float32"
 
     def validate(self) -> None:
         self.samplers, self.peers = tuple(self.samplers), tuple(self.peers)
@@ -103,6 +105,8 @@ class BenchConfig(ConfigMixin):
             raise ValueError(f"sizes must be >= 1, got {list(self.sizes)}")
         if not (math.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
             raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
+        if self.decoder_precision not in ("float32", "bfloat16"):
+            raise ValueError(f"decoder_precision must be float32 or bfloat16, got {self.decoder_precision!r}")
         if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
             raise ValueError(f"robot_radius must be >= 0, got {self.robot_radius}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):
@@ -205,8 +209,11 @@ def make_test_problems(cfg: BenchConfig, exclude_seeds: set[int], progress: bool
 def make_sampler(cfg: BenchConfig, name: str, domain):
     """The sampler of row ``name``: no fallback (a benchmark row must be what it says it is)."""
     base = base_sampler(name)
-    return build_sampler(base, domain, model_path_for(cfg, base) if is_learned(base) else None,
-                         cfg.sampler_options())
+    sampler = build_sampler(base, domain, model_path_for(cfg, base) if is_learned(base) else None,
+                            cfg.sampler_options())
+    if cfg.decoder_precision != "float32" and is_learned(base):
+        sampler.set_decoder_precision(cfg.decoder_precision)
+    return sampler
 
 
 def protocol_config(cfg: BenchConfig, share: float, anytime: bool) -> PlannerConfig:

@@ -9,7 +9,8 @@
     problem); costs over the dense graph's; OMPL peers as there;
   * maps (``bench.map_problems``): per map, ``cfg.problems`` random feasible queries; costs over
     the 16-connected grid optimum. Our rows are ``+anytime`` (densification on, ``time_budget``),
-    the node's settings (PRM* radius for N, ``learned_ratio`` learned, shortcut), one warmed-up
+    the node's settings (PRM* radius for N, ``learned_ratio`` learned, shortcut) and the cheap
+    learned query (``learned_radius_scale`` 0.35, bfloat16 decoder: docs/measurements.md), one warmed-up
     planner per (map, row) answering the queries in turn, so the per-map caches (Halton roadmap,
     checked edges, CNN features) are warm as on a robot. Peers: OMPL (``peers.solve_with_ompl``,
     cold by nature; their paths shortcut by the same rule, its time added), ``grid8`` (8-connected
@@ -112,9 +113,13 @@ def learned_sampler_for(cfg: BenchConfig, name: str, domain):
     reasons = []
     for path in candidates:
         try:
-            return build_sampler(name, domain, path, cfg.sampler_options()), str(path), None
+            sampler = build_sampler(name, domain, path, cfg.sampler_options())
         except Exception as exc:  # noqa: BLE001 - any reason a model does not apply is reported
             reasons.append(f"{path.name}: {type(exc).__name__}: {str(exc)[:160]}")
+            continue
+        if cfg.decoder_precision != "float32":
+            sampler.set_decoder_precision(cfg.decoder_precision)
+        return sampler, str(path), None
     return None, None, "; ".join(reasons) or f"no {name}_*.pt in {cfg.models_dir}"
 
 

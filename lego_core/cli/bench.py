@@ -52,6 +52,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learned-radius-scale", type=float, default=None,
                    help="learned nodes' r-disc radius as a fraction of the roadmap's (default 1: the paper, "
                         "or the domain's; maps 0.35)")
+    p.add_argument("--decoder-precision", choices=["float32", "bfloat16"], default=None,
+                   help="learned decoder precision (default float32, or the domain's; maps bfloat16)")
     p.add_argument("--learned-candidates", type=float, default=d.learned_candidates,
                    help="draws per kept learned node when thinning (>= 1)")
     p.add_argument("--radius", type=float, default=None,
@@ -128,7 +130,8 @@ def main(argv=None) -> int:
                           models_dir=args.models_dir, model_paths=models, seed=args.seed, sizes=sizes, maps=maps,
                           robot_radius=args.robot_radius if args.robot_radius is not None else domain["robot_radius"],
                           shortcut=domain["shortcut"],
-                          learned_radius_scale=args.learned_radius_scale or domain["learned_radius_scale"])
+                          learned_radius_scale=args.learned_radius_scale or domain["learned_radius_scale"],
+                          decoder_precision=args.decoder_precision or domain["decoder_precision"])
         for g in gaps:
             replace(cfg, gap=g)  # validates each gap class
     except ValueError as exc:

@@ -93,10 +93,11 @@ register(DomainEntry("map", _build_map, generated=False, count_free_nodes=True,
 #: The maps benchmark family (``lego-bench --domain maps``, lego_core/bench/tradeoff.py): map files
 #: and generated test maps (seeds >= 900000, never training maps), worlds built like "map".
 #: Settings: the node's (PRM* radius, no thinning, shortcut, 2 s budget, robot radius 0.2 m), and
-#: learned nodes connected within 0.35 of the radius (PlannerConfig.learned_radius_scale).
+#: the cheap learned query: learned nodes connected within 0.35 of the radius
+#: (PlannerConfig.learned_radius_scale), the decoder in bfloat16 (samplers/learned.py).
 register(DomainEntry("maps", _build_map, generated=False, count_free_nodes=True,
                      bench_defaults={"runner": "maps", "radius": 0.0, "learned_spacing": 0.0, "shortcut": True,
-                                     "learned_radius_scale": 0.35,
+                                     "learned_radius_scale": 0.35, "decoder_precision": "bfloat16",
                                      "time_budget": 2.0, "problems": 20, "robot_radius": 0.2,
                                      "samplers": ("halton", "sp", "lego"), "sizes": (100, 200, 500, 1000),
                                      "maps": tuple(f"{k}@900000" for k in ("office", "warehouse", "maze", "rooms",

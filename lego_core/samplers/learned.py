@@ -54,6 +54,15 @@ def map_fingerprint(domain) -> str:
     return h.hexdigest()[:16]
 
 
+#: Decoder precisions -> the (rtol, atol in output standard deviations) the self-check allows.
+#: float32 is the default and matches the model to rounding. bfloat16 (opt-in:
+#: ``LearnedSampler.set_decoder_precision``) runs the first and hidden layers in bfloat16 on
+#: oneDNN (AMX / AVX512-BF16 where the CPU has them: a 512 x 512 layer on 195 rows ~4x faster
+#: here), accumulating in float32; a sample moves by ~1e-3 of the state's standard deviation,
+#: far below the CVAE's own spread, but the draws are no longer the float32 ones.
+DECODER_PRECISIONS = {"float32": (1e-5, 1e-6), "bfloat16": (0.05, 0.02)}
+
+
 class _DecoderKernel:
     """The decoder MLP as plain tensor ops on weights cached once (a snapshot: load the checkpoint
     again after changing the model's weights).
@@ -72,7 +81,11 @@ class _DecoderKernel:
     """
 
     def __init__(self, decoder: nn.Sequential, latent_dim: int, x_mean: torch.Tensor, x_std: torch.Tensor,
-                 use_onednn: bool = True):
+                 use_onednn: bool = True, precision: str = "float32"):
+        if precision not in DECODER_PRECISIONS:
+            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
+        #: the oneDNN layers' dtype (bfloat16: opt-in, see DECODER_PRECISIONS); "float32" if it was refused
+        self.precision = precision
         self.decoder = decoder
         self.latent_dim = int(latent_dim)
         self.x_mean, self.x_std = x_mean, x_std
@@ -94,7 +107,11 @@ class _DecoderKernel:
             self.w_out = (last.weight.detach() * x_std[:, None]).contiguous()  # (x_dim, h_last)
             self.b_out = last.bias.detach() * x_std + x_mean
         self.packed = self._pack_onednn() if use_onednn else None
+        if self.packed is None:
+            self.precision = "float32"  # bfloat16 runs only through oneDNN
         self.backend = "generic" if self.generic else ("onednn" if self.packed is not None else "addmm")
+        if self.backend == "onednn" and self.precision != "float32":
+            self.backend = f"onednn-{self.precision}"
 
     def _pack_onednn(self):
         """oneDNN-packed weights (the first layer's latent part, the hidden layers), or None if
@@ -103,13 +120,19 @@ class _DecoderKernel:
             if not torch.backends.mkldnn.is_available():
                 return None
             reorder = torch.ops.mkldnn._reorder_linear_weight
-            packed = (reorder(self.w_z, 256), [(reorder(w, 256), b) for w, b in self.hidden])
+            dt = getattr(torch, self.precision)
+            packed = (reorder(self.w_z.to(dt), 256), [(reorder(w.to(dt), 256), b.to(dt)) for w, b in self.hidden])
             g = torch.Generator().manual_seed(0)
             y = torch.randn(self.w_y.shape[1], generator=g)
+            rtol, atol = DECODER_PRECISIONS[self.precision]
+            scale = self.x_std.abs().max()  # outputs are de-standardized: compare in standard deviations
             for rows in (1, 37, 300):  # the packed weights serve any batch size
                 z = torch.randn(rows, self.latent_dim, generator=g)
                 fast, plain = self._forward(y, z, packed), self._forward(y, z, None)
-                if fast.shape != plain.shape or not torch.allclose(fast, plain, rtol=1e-5, atol=1e-6):
+                if fast.shape != plain.shape or not torch.allclose(fast, plain, rtol=rtol, atol=atol * scale):
+                    if self.precision != "float32":  # too coarse for this model: the float32 path
+                        self.precision = "float32"
+                        return self._pack_onednn()
                     return None
             return packed
         except Exception:  # noqa: BLE001 - a private op: absent or refusing on this build / CPU
@@ -126,9 +149,13 @@ class _DecoderKernel:
         if packed is not None:
             op = torch.ops.mkldnn._linear_pointwise
             w_z, hidden = packed
+            if self.precision != "float32":
+                dt = getattr(torch, self.precision)
+                z, bias = z.to(dt), bias.to(dt)
             h = op(z, w_z, bias, "relu", [], "")
             for w, b in hidden:
                 h = op(h, w, b, "relu", [], "")
+            h = h.float()
         else:
             h = torch.addmm(bias, z, self.w_z.T).relu_()
             for w, b in self.hidden:
@@ -167,6 +194,13 @@ class LearnedSampler(Sampler):
         # queries on one map). Weak keys: a world that is gone takes its entry with it.
         self._grid_features: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
         self._grid_lock = threading.Lock()
+
+    def set_decoder_precision(self, precision: str) -> str:
+        """Run the decoder in ``precision`` (a key of DECODER_PRECISIONS); returns the precision in
+        use (float32 when the faster one is unavailable here or disagrees with the model)."""
+        self._kernel = _DecoderKernel(self.loaded.model.decoder, self.loaded.config.latent_dim, self._x_mean,
+                                      self._x_std, precision=precision)
+        return self._kernel.precision
 
     @torch.inference_mode()
     def decode(self, condition: np.ndarray, n: int, rng: np.random.Generator, domain=None) -> np.ndarray:
