@@ -42,6 +42,7 @@ def main(argv=None) -> int:
     p.add_argument("--queries", type=int, default=40)
     p.add_argument("--repeats", type=int, default=2, help="passes over the queries (new draws each pass)")
     p.add_argument("--radius-scale", type=float, default=0.35)
+    p.add_argument("--learned-ratio", type=float, default=0.3, help="share of the roadmap from the learned sampler")
     p.add_argument("--profile", default="", help="a variant to profile after the table")
     a = p.parse_args(argv)
     import torch
@@ -63,7 +64,8 @@ def main(argv=None) -> int:
             sampler = build_sampler("lego" if model else "halton", d, model)
             if model and precision != "float32":
                 sampler.set_decoder_precision(precision)
-            planners[name] = Planner(d, sampler, PlannerConfig(roadmap="sampled", num_samples=n, learned_radius_scale=scale))
+            planners[name] = Planner(d, sampler, PlannerConfig(
+                roadmap="sampled", num_samples=n, learned_ratio=a.learned_ratio, learned_radius_scale=scale))
             planners[name].warm_up()
         out = {name: [] for name in planners}
         for rep in range(a.repeats):
