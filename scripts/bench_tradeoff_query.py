@@ -16,8 +16,8 @@ shared machine hit every variant alike:
 * ``lego-after``: that and the bfloat16 decoder (the maps benchmark's setting).
 
 Printed per variant: median / mean time, the ratio of medians to halton's, mean cost over the
-16-connected grid optimum, and the mean per-query sampling / search / roadmap times and edges
-checked (the planner's stats). ``--profile VARIANT``: cProfile of that variant's queries after.
+16-connected grid optimum, and the median per-query sampling / search / roadmap times and edges
+checked (the planner's stats; medians, as a preempted query on a busy machine swamps a mean). ``--profile VARIANT``: cProfile of that variant's queries after.
 """
 from __future__ import annotations
 
@@ -80,8 +80,8 @@ def main(argv=None) -> int:
             t = np.array([r.planning_time_s for r, _ in rs]) * 1e3
             cost = np.mean([r.cost / o for r, o in rs if r.success])
 
-            def mean(key):
-                return np.mean([r.stats.get(key, 0.0) for r, _ in rs])
+            def mean(key):  # medians: under load, means are dominated by the odd preempted query
+                return np.median([r.stats.get(key, 0.0) for r, _ in rs])
 
             print(f"{name:12s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
                   f"{np.median(t) / (base * 1e3):7.2f} {cost:6.3f} {mean('sampling_time') * 1e3:6.2f} "
@@ -92,7 +92,7 @@ def main(argv=None) -> int:
             for k, q in enumerate(queries):
                 planners[a.profile].plan(q.start, q.goal, seed=10_000 + k)
             prof.disable()
-            pstats.Stats(prof).sort_stats("tottime").print_stats(15)
+            pstats.Stats(prof).sort_stats("cumulative").print_stats(30)
     return 0
 
 

@@ -30,13 +30,17 @@ def panel_lines(panel: dict, markdown: bool = False) -> list[str]:
     return _render(head, rows, markdown)
 
 
+def _which(sizes: list) -> str:
+    """"yes (N=...)" naming the candidate's sizes that beat a point, or "no"."""
+    return f"yes (N={','.join(map(str, sizes))})" if sizes else "no"
+
+
 def verdict_lines(panel: dict) -> list[str]:
     """The dominance checks and the times to a near-optimal path, one line each."""
     a = panel.get("analysis") or {}
     out = []
     for d in a.get("dominance", []):
-        pts = ", ".join(f"N={p['num_samples']}: shorter {'yes (N=' + ','.join(map(str, p['shorter_at'])) + ')' if p['shorter_at'] else 'no'}"
-                        f" / faster {'yes (N=' + ','.join(map(str, p['faster_at'])) + ')' if p['faster_at'] else 'no'}"
+        pts = ", ".join(f"N={p['num_samples']}: shorter {_which(p['shorter_at'])} / faster {_which(p['faster_at'])}"
                         for p in d["points"])
         out.append(f"{d['candidate']} vs {d['baseline']}: dominates {d['dominates']} "
                    f"(>= {d['shorter_by']:.0%} shorter and no slower at every point: {d['shorter_everywhere']}; "

@@ -126,7 +126,8 @@ def main(argv=None) -> int:
                           num_samples=args.num_samples, learned_ratio=args.learned_ratio, radius=radius or None,
                           dense_nodes=args.dense_nodes or domain["dense_nodes"], dense_radius=domain["dense_radius"],
                           learned_spacing=spacing, learned_candidates=args.learned_candidates,
-                          time_budget=args.time_budget or domain["time_budget"], anytime_rows=not args.no_anytime_rows, peers=peers,
+                          time_budget=args.time_budget or domain["time_budget"],
+                          anytime_rows=not args.no_anytime_rows, peers=peers,
                           models_dir=args.models_dir, model_paths=models, seed=args.seed, sizes=sizes, maps=maps,
                           robot_radius=args.robot_radius if args.robot_radius is not None else domain["robot_radius"],
                           shortcut=domain["shortcut"],
@@ -134,6 +135,8 @@ def main(argv=None) -> int:
                           decoder_precision=args.decoder_precision or domain["decoder_precision"])
         for g in gaps:
             replace(cfg, gap=g)  # validates each gap class
+        if len(gaps) > 1 and not cfg.sizes:
+            raise ValueError("several --gaps need a time-vs-cost run (--sizes); one table takes --gap")
     except ValueError as exc:
         print(f"lego-bench: {exc}", file=sys.stderr)
         return 2

@@ -90,12 +90,20 @@ register(DomainEntry("2d", _build_2d, world_config=_config_2d,
                      summary="point robot in the unit square among walls with gaps (the paper's R^2)"))
 register(DomainEntry("map", _build_map, generated=False, count_free_nodes=True,
                      summary="map_server map files, obstacles inflated by the robot radius"))
+
+
+def _no_maps_worlds(spec) -> Domain:
+    raise ValueError("'maps' is the benchmark family (lego-bench --domain maps); worlds of map files are "
+                     "domain 'map' (lego-dataset --domain map --maps ...)")
+
+
 #: The maps benchmark family (``lego-bench --domain maps``, lego_core/bench/tradeoff.py): map files
-#: and generated test maps (seeds >= 900000, never training maps), worlds built like "map".
+#: and generated test maps (seeds >= 900000, never training maps); its worlds are "map" worlds
+#: (bench/map_problems.py records them so), so it builds none itself.
 #: Settings: the node's (PRM* radius, no thinning, shortcut, 2 s budget, robot radius 0.2 m), and
 #: the cheap learned query: learned nodes connected within 0.35 of the radius
 #: (PlannerConfig.learned_radius_scale), the decoder in bfloat16 (samplers/learned.py).
-register(DomainEntry("maps", _build_map, generated=False, count_free_nodes=True,
+register(DomainEntry("maps", _no_maps_worlds, generated=False,
                      bench_defaults={"runner": "maps", "radius": 0.0, "learned_spacing": 0.0, "shortcut": True,
                                      "learned_radius_scale": 0.35, "decoder_precision": "bfloat16",
                                      "time_budget": 2.0, "problems": 20, "robot_radius": 0.2,

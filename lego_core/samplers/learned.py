@@ -58,8 +58,9 @@ def map_fingerprint(domain) -> str:
 #: float32 is the default and matches the model to rounding. bfloat16 (opt-in:
 #: ``LearnedSampler.set_decoder_precision``) runs the first and hidden layers in bfloat16 on
 #: oneDNN (AMX / AVX512-BF16 where the CPU has them: a 512 x 512 layer on 195 rows ~4x faster
-#: here), accumulating in float32; a sample moves by ~1e-3 of the state's standard deviation,
-#: far below the CVAE's own spread, but the draws are no longer the float32 ones.
+#: here), accumulating in float32; on the depot model a decoded state moves by <= 1e-3 in
+#: normalized coordinates (its draws spread 0.05-0.1), but the draws are no longer the float32 ones.
+#: Unavailable or out of tolerance: the float32 path (``_DecoderKernel.precision`` says which).
 DECODER_PRECISIONS = {"float32": (1e-5, 1e-6), "bfloat16": (0.05, 0.02)}
 
 
@@ -101,6 +102,7 @@ class _DecoderKernel:
             self.w_y = w[:, latent_dim:].contiguous()  # (h1, y_dim)
             self.b_1 = first.bias.detach().clone()
             if self.generic:
+                self.precision = "float32"  # the model's own modules run as they are
                 return
             self.hidden = [(m.weight.detach().contiguous(), m.bias.detach().clone()) for m in linears[1:-1]]
             last = linears[-1]
@@ -136,6 +138,9 @@ class _DecoderKernel:
                     return None
             return packed
         except Exception:  # noqa: BLE001 - a private op: absent or refusing on this build / CPU
+            if self.precision != "float32":  # no bfloat16 here: the float32 oneDNN path
+                self.precision = "float32"
+                return self._pack_onednn()
             return None
 
     def forward(self, y: torch.Tensor, z: torch.Tensor) -> torch.Tensor:

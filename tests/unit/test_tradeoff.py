@@ -145,6 +145,8 @@ def test_bad_sizes_and_gaps_are_refused(capsys):
     assert "--sizes takes a comma list of integers" in capsys.readouterr().err
     assert bench_cli.main(["--sizes", "100", "--gaps", "small,narrow"]) == 2
     assert "unknown gap class 'narrow'" in capsys.readouterr().err
+    assert bench_cli.main(["--gaps", "small,large"]) == 2
+    assert "need a time-vs-cost run" in capsys.readouterr().err
     assert bench_cli.main(["--domain", "maps", "--maps", "office@3", "--quiet"]) == 2
     assert "seeds >= 900000" in capsys.readouterr().err
 
@@ -173,7 +175,7 @@ WORLD = generate_world(WorldConfig(gap="large"), seed=3)
 
 def test_learned_radius_scale_connects_learned_nodes_within_the_smaller_radius(tiny_2d_models):
     sampler = load_learned_sampler(tiny_2d_models / "lego_2d.pt", WORLD)
-    cfg = dict(num_samples=300, connection_radius=0.12, anytime=False, roadmap="sampled", shortcut=False)
+    cfg = dict(num_samples=300, connection_radius=0.12, anytime=False, roadmap="sampled", shortcut=False, timeout=60.0)
     full = Planner(WORLD, sampler, PlannerConfig(**cfg)).plan([0.05, 0.05], [0.95, 0.95], seed=1, keep_roadmap=True)
     part = Planner(WORLD, sampler, PlannerConfig(**cfg, learned_radius_scale=0.4)).plan(
         [0.05, 0.05], [0.95, 0.95], seed=1, keep_roadmap=True)
@@ -205,3 +207,14 @@ def test_bfloat16_decoder_stays_close_to_float32(tiny_2d_models):
     assert np.allclose(sampler.decode(cond, 300, np.random.default_rng(0)), ref, atol=1e-6)
     with pytest.raises(ValueError, match="decoder precision"):
         sampler.set_decoder_precision("int4")
+
+
+def test_maps_family_is_registered_for_the_benchmark_only():
+    from lego_core.data.problems import WorldSpec
+    from lego_core.domains.registry import domain_entry
+
+    entry = domain_entry("maps")
+    assert entry.bench_defaults["runner"] == "maps" and not entry.generated
+    assert "maps" in bench_cli.bench_domains() and "map" not in bench_cli.bench_domains()
+    with pytest.raises(ValueError, match="benchmark family"):
+        WorldSpec(index=0, kind="maps", map_path="maps/depot.yaml").build()
