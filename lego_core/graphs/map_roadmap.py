@@ -12,6 +12,7 @@ Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base r
 """
 from __future__ import annotations
 
+import queue
 import threading
 import time
 import weakref
@@ -22,7 +23,7 @@ from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
 from lego_core.graphs.csr import path_from_predecessors
-from lego_core.graphs.skeleton import MapSkeleton
+from lego_core.graphs.skeleton import MapSkeleton, SkeletonConfig
 
 _instances: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
@@ -55,16 +56,20 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64) -> np.ndarray:
 class MapRoadmap:
     """The checked skeleton roadmap of one occupancy domain and its shortest-path query."""
 
-    def __init__(self, domain, k: int = 12):
+    #: The skeleton's settings for the map roadmap: coarser open lattices far from obstacles.
+    SKELETON = SkeletonConfig(coarse_levels=3)
+
+    def __init__(self, domain, k: int = 12, config: SkeletonConfig | None = None):
         t0 = time.perf_counter()
         self.domain = domain
         self.k = k
-        self.skeleton = MapSkeleton(domain)
+        self.skeleton = MapSkeleton(domain, config or self.SKELETON)
         rm = self.skeleton.roadmap()
         self.vertices = rm.vertices
         self.num_edges = rm.num_edges
         self.graph = rm.csgraph()
         self.tree = cKDTree(rm.vertices) if len(rm.vertices) else None
+        self._pool: queue.SimpleQueue = queue.SimpleQueue()  # query graphs (``_query_graph``)
         self.build_time_s = time.perf_counter() - t0
 
     # -- one per domain ----------------------------------------------------------------------------
@@ -145,45 +150,83 @@ class MapRoadmap:
             return slot
 
     # -- queries -----------------------------------------------------------------------------------
-    def _join(self, p: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """The nearest nodes that see ``p`` (the k nearest, else the 8k nearest) and their distances."""
+    def _visible(self, p: np.ndarray, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The nodes among the ``k`` nearest to ``p`` that see it, and their distances."""
+        k = min(k, len(self.vertices))
+        dist, nbr = self.tree.query(p, k=k)
+        dist, nbr = np.atleast_1d(dist), np.atleast_1d(nbr)
+        ok = self.domain.edges_valid(np.repeat(p[None], k, axis=0), self.vertices[nbr])
+        return nbr[ok], dist[ok]
+
+    def _joins(self, start: np.ndarray, goal: np.ndarray):
+        """(direct, (start's nodes, distances), (goal's nodes, distances)): whether start sees goal,
+        and the nearest nodes that see each (the k nearest, else the 8k nearest). The direct segment
+        and the k nearest of both are checked in one batched call."""
         n = len(self.vertices)
-        for k in (self.k, 8 * self.k):
-            k = min(k, n)
-            dist, nbr = self.tree.query(p, k=k)
-            dist, nbr = np.atleast_1d(dist), np.atleast_1d(nbr)
-            ok = self.domain.edges_valid(np.repeat(p[None], k, axis=0), self.vertices[nbr])
-            if ok.any() or k == n:
-                return nbr[ok], dist[ok]
-        return np.zeros(0, np.int64), np.zeros(0)
+        k = min(self.k, n)
+        dist, nbr = self.tree.query(np.stack([start, goal]), k=k)
+        dist, nbr = dist.reshape(2, k), nbr.reshape(2, k)
+        a = np.vstack([start[None], np.repeat(start[None], k, axis=0), np.repeat(goal[None], k, axis=0)])
+        b = np.vstack([goal[None], self.vertices[nbr.ravel()]])
+        ok = self.domain.edges_valid(a, b)
+        direct, ok = bool(ok[0]), ok[1:].reshape(2, k)
+        joins = []
+        for i, p in enumerate((start, goal)):
+            if ok[i].any() or k == n:
+                joins.append((nbr[i][ok[i]], dist[i][ok[i]]))
+            else:
+                joins.append(self._visible(p, 8 * self.k))
+        return direct, joins[0], joins[1]
+
+    def _query_graph(self) -> sparse.csr_matrix:
+        """A CSR matrix of the roadmap plus a start row (index n) with room for 8k joins, from a pool
+        (concurrent queries each take their own): built once, its start row rewritten per query, so
+        a query copies no graph structure."""
+        try:
+            return self._pool.get_nowait()
+        except queue.Empty:
+            pass
+        g, n, room = self.graph, len(self.vertices), 8 * self.k
+        data = np.concatenate([g.data, np.ones(room)])
+        indices = np.concatenate([g.indices, np.zeros(room, dtype=g.indices.dtype)])
+        indptr = np.append(g.indptr, g.nnz + room).astype(g.indptr.dtype)
+        return sparse.csr_matrix((data, indices, indptr), shape=(n + 1, n + 1))
 
     def shortest_path(self, start, goal) -> np.ndarray | None:
         """The pruned shortest path start -> goal through the roadmap (states), or None when start
         or goal sees no node or the roadmap does not join them."""
         start, goal = np.asarray(start, float), np.asarray(goal, float)
-        if self.domain.edges_valid(start[None], goal[None])[0]:
-            return np.stack([start, goal])
         if self.tree is None:
-            return None
-        (ns, ds), (ng, dg) = self._join(start), self._join(goal)
+            return np.stack([start, goal]) if self.domain.edges_valid(start[None], goal[None])[0] else None
+        direct, (ns, ds), (ng, dg) = self._joins(start, goal)
+        if direct:
+            return np.stack([start, goal])
         if len(ns) == 0 or len(ng) == 0:
             return None
-        n = len(self.vertices)
-        g = self.graph
-        # the start becomes row n (one concatenation, no copy of the graph's structure); the goal
-        # stays virtual: its distance is the best of (distance to a joined node + the join)
-        graph = sparse.csr_matrix((np.concatenate([g.data, ds]), np.concatenate([g.indices, ns]),
-                                   np.append(g.indptr, g.nnz + len(ns))), shape=(n + 1, n + 1))
-        limit = 1.5 * float(np.linalg.norm(goal - start)) + 4.0 * self.skeleton.radius
-        while True:
-            dist, pred = dijkstra(graph, indices=n, return_predecessors=True, limit=limit)
-            total = dist[ng] + dg
-            best = int(np.argmin(total))
-            if total[best] <= limit or not np.isfinite(limit):
-                break
-            limit = limit * 3.0 if np.isfinite(dist).sum() < n + 1 else np.inf
+        n, nnz = len(self.vertices), self.graph.nnz
+        graph = self._query_graph()
+        try:
+            # the start's joins fill row n; unused slots repeat its first join (a duplicate entry
+            # changes no distance). The goal stays virtual: the best of (node distance + join).
+            graph.data[nnz:], graph.indices[nnz:] = ds[0], ns[0]
+            graph.data[nnz:nnz + len(ns)], graph.indices[nnz:nnz + len(ns)] = ds, ns
+            # scipy's Dijkstra has no target: stop at a distance limit. When the best goal total
+            # lies beyond the first guess, that total is an exact limit (the optimum is no longer);
+            # with no total yet, the limit grows.
+            limit = 1.5 * float(np.linalg.norm(goal - start)) + 2.0 * self.skeleton.radius
+            while True:
+                dist, pred = dijkstra(graph, indices=n, return_predecessors=True, limit=limit)
+                total = dist[ng] + dg
+                best = int(np.argmin(total))
+                if total[best] <= limit or not np.isfinite(limit):
+                    break
+                if np.isfinite(total[best]):
+                    limit = float(total[best]) * (1 + 1e-9)
+                else:
+                    limit = limit * 3.0 if np.isfinite(dist).sum() < n + 1 else np.inf
+        finally:
+            self._pool.put(graph)
         if not np.isfinite(total[best]):
             return None
-        idx = np.append(path_from_predecessors(pred, n, int(ng[best])), n + 1)
-        return prune_path(self.domain, np.vstack([self.vertices, start, goal])[idx])
-
+        idx = path_from_predecessors(pred, n, int(ng[best]))
+        return prune_path(self.domain, np.vstack([start[None], self.vertices[idx[1:]], goal[None]]))

@@ -47,6 +47,15 @@ class SkeletonConfig:
     max_spacing: int = 6
     #: Block size (cells) for thinning corner nodes; None: max(1, spacing // 4).
     corner_spacing: int | None = None
+    #: Sparser nodes far from obstacles: a skeleton or open node at a cell of clearance c has level
+    #: L = floor(log2(c / spacing)) clipped to 0..coarse_levels; skeleton nodes of level L are
+    #: thinned in blocks of spacing * 2**L, open nodes sit on the lattice of that pitch, and both
+    #: join nodes within radius_factor times it. 0: one pitch (``spacing``) everywhere (the
+    #: SkeletonSampler's nodes). Wide space (a warehouse's 2.6 m aisles at 0.05 m cells) needs no
+    #: node every ``spacing`` cells: the pruned path is straight there anyway.
+    coarse_levels: int = 0
+    #: Clearance (units of spacing) where level 1 begins: level L = floor(log2(c / (coarse_scale * spacing))).
+    coarse_scale: float = 1.0
     #: r-disc radius for joining nodes, in units of spacing (cells).
     radius_factor: float = 3.0
     #: Neighbours each node is joined to in ``roadmap()`` (nearest first, within the radius);
@@ -69,6 +78,10 @@ class SkeletonConfig:
         if not (self.radius_factor > 0 and self.lazy_radius_factor > 0):
             raise ValueError(f"radius_factor and lazy_radius_factor must be > 0, got "
                              f"{self.radius_factor}, {self.lazy_radius_factor}")
+        if not self.coarse_scale > 0:
+            raise ValueError(f"coarse_scale must be > 0, got {self.coarse_scale}")
+        if not (0 <= self.coarse_levels <= 8):
+            raise ValueError(f"coarse_levels must be in 0..8, got {self.coarse_levels}")
         if self.k_nearest is not None and self.k_nearest < 1:
             raise ValueError(f"k_nearest must be >= 1, got {self.k_nearest}")
 
@@ -123,15 +136,25 @@ class MapSkeleton:
             spacing = int(np.clip(round(med), cfg.min_spacing, cfg.max_spacing))
         self.spacing = spacing
         corner_spacing = cfg.corner_spacing or max(1, spacing // 4)
-        on_skeleton = _thin(sr, sc, spacing, clearance[sr, sc])
+        skeleton_clearance = clearance[sr, sc]
+        skeleton_pitch = spacing << self._levels(skeleton_clearance, spacing)
+        on_skeleton = np.concatenate([np.flatnonzero(at)[_thin(sr[at], sc[at], int(p), skeleton_clearance[at])]
+                                      for p in np.unique(skeleton_pitch) for at in [skeleton_pitch == p]]
+                                     or [np.zeros(0, dtype=np.int64)])
         cr, cc = np.nonzero(convex_corner_cells(blocked))
         at_corner = _thin(cr, cc, corner_spacing)
         lr, lc = (a.ravel() for a in np.mgrid[spacing:blocked.shape[0]:spacing, spacing:blocked.shape[1]:spacing])
-        in_open = np.flatnonzero(clearance[lr, lc] > spacing)
+        open_clearance = clearance[lr, lc]
+        pitch = spacing << self._levels(open_clearance, spacing)  # a node of level L: on the lattice of that pitch
+        in_open = np.flatnonzero((open_clearance > spacing) & (lr % pitch == 0) & (lc % pitch == 0))
         self.rows = np.concatenate([sr[on_skeleton], cr[at_corner], lr[in_open]]).astype(np.int64)
         self.cols = np.concatenate([sc[on_skeleton], cc[at_corner], lc[in_open]]).astype(np.int64)
         self.kinds = np.repeat(np.array([SKELETON, CORNER, OPEN], dtype=np.int8),
                                [len(on_skeleton), len(at_corner), len(in_open)])
+        #: Each node's join radius (metres): radius_factor times its lattice pitch (skeleton and
+        #: corner nodes: spacing).
+        self.join_radius = cfg.radius_factor * res * np.concatenate(
+            [skeleton_pitch[on_skeleton], np.full(len(at_corner), spacing), pitch[in_open]]).astype(float)
         # a node sits a little off its cell's centre, by different amounts in x and y: lines between
         # cell centres run exactly through cell corners, where whether a path touches a blocked cell
         # is a matter of rounding (a judge that samples the path may see it inside one)
@@ -144,6 +167,15 @@ class MapSkeleton:
 
     def __len__(self) -> int:
         return len(self.points)
+
+    def _levels(self, clearance: np.ndarray, spacing: int) -> np.ndarray:
+        """Coarsening level of cells of this clearance (cells): floor(log2(clearance / spacing)),
+        clipped to 0..config.coarse_levels (all 0 when coarse_levels is 0)."""
+        top = self.config.coarse_levels
+        if top == 0 or len(clearance) == 0:
+            return np.zeros(len(clearance), dtype=np.int64)
+        ratio = np.maximum(np.asarray(clearance, float) / (self.config.coarse_scale * spacing), 1.0)
+        return np.clip(np.floor(np.log2(ratio)).astype(np.int64), 0, top)
 
     # -- the checked graph -----------------------------------------------------------------------
     def roadmap(self) -> Roadmap:
@@ -193,9 +225,9 @@ class MapSkeleton:
         if n > 1:
             k = self.config.k_nearest or int(np.clip(6 + 2 * self.spacing, 10, 16))
             k = min(k + 1, n)
-            dist, nbr = cKDTree(pts).query(pts, k=k, distance_upper_bound=self.radius)
+            dist, nbr = cKDTree(pts).query(pts, k=k, distance_upper_bound=float(self.join_radius.max()))
             src = np.repeat(np.arange(n), k).reshape(n, k)
-            ok = np.isfinite(dist) & (nbr != src)
+            ok = (dist <= self.join_radius[:, None]) & (nbr != src)
             parts.append(np.stack([src[ok], nbr[ok]], axis=1))
         pairs = np.concatenate(parts).astype(np.int64).reshape(-1, 2)
         key = np.unique(np.minimum(pairs[:, 0], pairs[:, 1]) * n + np.maximum(pairs[:, 0], pairs[:, 1]))

@@ -56,6 +56,27 @@ def test_path_message_orientations():
     assert yaw_from_quaternion(q.x, q.y, q.z, q.w) == pytest.approx(math.pi / 2)
 
 
+def test_path_message_slots_equal_constructed_messages(monkeypatch):
+    """The slot-filling pose builder gives the messages (and bytes) the constructors give."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Header
+
+    import lego_planner_ros.convert as convert
+
+    assert convert._DIRECT_POSES  # the generated classes have the slots it fills
+    path = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [-0.5, 2.0]])
+    header = Header(frame_id="map")
+    header.stamp.sec = 7
+    fast = convert.path_to_msg(path, header, 0.1, goal_yaw=1.0)
+    monkeypatch.setattr(convert, "_DIRECT_POSES", False)
+    slow = convert.path_to_msg(path, header, 0.1, goal_yaw=1.0)
+    assert len(fast.poses) == len(slow.poses) > 30
+    assert fast == slow
+    assert serialize_message(fast) == serialize_message(slow)
+    fast.poses[3].pose.position.x = 5.0  # the fields stay ordinary, settable properties
+    assert fast.poses[3].pose.position.x == 5.0 and slow.poses[3].pose.position.x != 5.0
+
+
 def test_pose_checks():
     from lego_core.errors import ErrorCode, PlanningError
 
