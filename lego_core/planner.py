@@ -212,14 +212,14 @@ class Planner:
         return None if mode == "sampled" or not self.domain.has_map_roadmap else mode
 
     def _map_roadmap(self, wait_until: float | None) -> MapRoadmap | None:
-        """The map roadmap to query now, or None. Not built yet: its build starts in the background
-        (a cold query does not wait for it: the sampled roadmap answers first) and is waited for
-        until ``wait_until`` (a perf_counter time), if given."""
+        """The map roadmap to query now, or None. Not built yet and ``wait_until`` given (a
+        perf_counter time): its build starts in the background (unless running) and is waited for
+        until then; without ``wait_until``, None (``plan`` starts the build after its answer)."""
         ready = MapRoadmap.ready(self.domain)
-        if ready is not None:
+        if ready is not None or wait_until is None:
             return ready
         MapRoadmap.start_building(self.domain)
-        return None if wait_until is None else MapRoadmap.wait(self.domain, wait_until - time.perf_counter())
+        return MapRoadmap.wait(self.domain, wait_until - time.perf_counter())
 
     def _plan_on_map(self, start, goal, t0, stats, wait_until: float | None = None) -> PlanResult | None:
         """The map roadmap's answer, or None when it has none (or is still being built)."""
@@ -302,10 +302,11 @@ class Planner:
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),
                               time.perf_counter() - t0, stats)
+        build_after = False
         try:
             map_later = self._map_roadmap_mode() is not None  # the map roadmap may answer after sampling
             if self._map_roadmap_mode() == "map":
-                map_later = MapRoadmap.ready(self.domain) is None  # asked now; again only if still building
+                map_later = build_after = MapRoadmap.ready(self.domain) is None  # asked again only if still building
                 answer = self._plan_on_map(start, goal, t0, stats)
                 if answer is not None:
                     return answer
@@ -313,6 +314,11 @@ class Planner:
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),
                               time.perf_counter() - t0, stats, start, goal)
+        finally:
+            if build_after:
+                # a cold query's answer first: a build running beside it would share the GIL with it
+                # (200 x 200 maps: the first query ~2x slower); warm_up starts it at once instead
+                MapRoadmap.start_building(self.domain)
 
     def _overrides(self, num_samples, timeout, goal_tolerance) -> tuple[int, float, float]:
         """Per-call values (None or 0: the config's), validated."""

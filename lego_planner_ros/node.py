@@ -57,8 +57,8 @@ from lego_planner_ros.path_validity import check_path
 from lego_planner_ros.reply_retry import retry_all_replies
 from lego_planner_ros.runner import run
 from lego_planner_ros.tf_listener import make_tf_source, pose_in_frame, robot_pose_or_none
-from lego_planner_ros.world import (World, WorldState, build_world, map_roadmap_reporter, set_torch_threads,
-                                    with_planner)
+from lego_planner_ros.world import (World, WorldCache, WorldState, build_world, map_roadmap_reporter,
+                                    set_torch_threads, with_planner)
 
 NODE_NAME = "lego_planner"
 #: Seconds between two publications of service results on plan / roadmap (the latest one wins).
@@ -80,6 +80,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         super().__init__(NODE_NAME, **kwargs)
         self._build_lock = threading.Lock()  # one world build at a time (maps, parameter changes)
         self._state = WorldState()
+        self._worlds = WorldCache()  # recent maps' worlds by content: a map seen again is not rebuilt
         self._start: PoseStamped | None = None
         self._notes_logged: set[str] = set()
         self._active, self._action, self._tf = False, None, None
@@ -146,6 +147,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         self._configured, self._action, self._tf = [], None, None
         self.stop_workers()
         self._state = WorldState()
+        self._worlds.clear()
 
     # -- parameters ------------------------------------------------------------------------------
     def _apply_parameters(self, params) -> None:
@@ -203,11 +205,16 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
             if s.frame_id and normalize_frame(snap.frame_id) != normalize_frame(s.frame_id):
                 raise ValueError(f"map is in frame '{snap.frame_id}' but the frame_id parameter is '{s.frame_id}'")
             with self._build_lock:
-                world = self._built(snap, self._settings)
+                world = self._worlds.reuse(snap, self._settings)
+                reused = world is not None
+                if not reused:
+                    world = self._built(snap, self._settings)
+                    self._worlds.add(world)
                 self._state.install(world)
             self.get_logger().info(
                 f"map #{seq} accepted: {snap.describe()}; inflated by {world.settings.robot_radius} m, "
-                f"sampler {world.sampler_label}; ready in {time.perf_counter() - t0:.2f} s")
+                f"sampler {world.sampler_label}{'; the same cells as a recent map: its world reused' if reused else ''}"
+                f"; ready in {time.perf_counter() - t0:.2f} s")
         except ValueError as exc:
             keep = "the previous map stays in use" if self._state.world is not None else "still no map"
             self.get_logger().error(f"rejected map #{seq}: {exc}; {keep}")

@@ -11,9 +11,11 @@ when the query arrived (Nav2's planner_server waits for a current costmap the sa
 """
 from __future__ import annotations
 
+import hashlib
 import threading
 import time
-from dataclasses import dataclass
+from collections import OrderedDict
+from dataclasses import dataclass, replace
 
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.errors import ErrorCode, PlanningError
@@ -65,6 +67,51 @@ def with_planner(world: World, s: Settings, on_map_roadmap=None) -> World:
     planner = Planner(world.domain, world.planner.sampler, planner_config(s))
     planner.warm_up(num_samples=s.num_samples, on_map_roadmap=on_map_roadmap)
     return World(world.map, world.domain, planner, world.sampler_label, world.sampler_note, s)
+
+
+class WorldCache:
+    """The worlds of the last few distinct maps, by content: a map whose cells, resolution, origin
+    and frame equal a recent one's (map_server re-publishing, a robot switching between known
+    floors, two maps alternating) gets that world's domain, sampler and planner - its inflated grid,
+    Halton graph, edge cache and map roadmap, built and warm - under the new map's snapshot (seq and
+    stamp), instead of all of it rebuilt. Only for the same settings. Thread-safe."""
+
+    def __init__(self, max_worlds: int = 4, max_cells: int = 16_000_000):
+        self._lock = threading.Lock()
+        self._worlds: "OrderedDict[tuple, World]" = OrderedDict()  # oldest first
+        self.max_worlds, self.max_cells = max_worlds, max_cells
+
+    @staticmethod
+    def key(snap: MapSnapshot) -> tuple:
+        digest = hashlib.blake2b(snap.data.tobytes(), digest_size=16).digest()
+        return digest, snap.data.shape, snap.resolution, tuple(snap.origin), snap.frame_id
+
+    def reuse(self, snap: MapSnapshot, settings: Settings) -> World | None:
+        """A world for ``snap`` made from the cached world of the same map content and settings, or None."""
+        key = self.key(snap)
+        with self._lock:
+            world = self._worlds.get(key)
+            if world is None or world.settings != settings:
+                return None
+            self._worlds.move_to_end(key)
+        return replace(world, map=snap)
+
+    def add(self, world: World) -> None:
+        """Remember ``world`` (the oldest go beyond max_worlds or max_cells cells in all)."""
+        key = self.key(world.map)
+        with self._lock:
+            self._worlds[key] = world
+            self._worlds.move_to_end(key)
+            while len(self._worlds) > 1 and (len(self._worlds) > self.max_worlds or
+                                             sum(w.map.data.size for w in self._worlds.values()) > self.max_cells):
+                self._worlds.popitem(last=False)
+
+    def clear(self) -> None:
+        with self._lock:
+            self._worlds.clear()
+
+    def __len__(self) -> int:
+        return len(self._worlds)
 
 
 def map_roadmap_reporter(logger, seq: int):

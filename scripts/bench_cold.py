@@ -6,9 +6,15 @@
 Maps: held-out 200 x 200 generated maps at 0.1 m (office, warehouse, room grid, cave, cluttered
 hall; seeds from 1000, never used elsewhere), robot radius 0.2 m. Every query gets a fresh domain
 object, so ours pays all per-map work inside ``planning_time_s``: the sampled roadmap (free fraction,
-Halton graph) and, for roadmap "map", the map roadmap build. RRTConnect (PyPI ompl 2.0.1, 1 s budget)
-uses the same validity and edge checks; its time is ``solve()`` alone. Cost: path length over the
-8-connected grid optimum (lego_core.search.grid_search), every path checked by the domain.
+Halton graph) and, for roadmap "map", the map roadmap build; a map roadmap build it started in the
+background is finished before the next query (untimed), so it does not slow the next one down.
+RRTConnect (PyPI ompl 2.0.1, 1 s budget), its time ``solve()`` alone, twice: "exact" with our
+checks (``domain.is_valid`` per state, the exact edge test as its MotionValidator: a numpy call per
+motion) and "grid" with a single look-up in the inflated grid per state and OMPL's discrete motion
+validator at 0.5 cell (``lego_core.bench.peers.grid_validity``): the honest C-speed-like baseline.
+Cost: path length over the 8-connected grid optimum (lego_core.search.grid_search); every path is
+judged by the domain's exact edge test (a "grid" path that clips a corner between two checked
+states counts as a failure).
 """
 from __future__ import annotations
 
@@ -29,6 +35,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     from lego_core.bench.peers import solve_with_ompl
+    from lego_core.graphs.map_roadmap import MapRoadmap
     from lego_core.domains import map_generators as mg
     from lego_core.planner import Planner, PlannerConfig
     from lego_core.search.grid_search import grid_shortest_path
@@ -40,7 +47,7 @@ def main(argv=None) -> int:
              lambda s: mg.room_grid(args.size, rooms=9, door=6, seed=s, resolution=res),
              lambda s: mg.cave(args.size, seed=s, resolution=res),
              lambda s: mg.cluttered_hall(args.size, obstacles=40, max_extent=15, seed=s, resolution=res)]
-    rows = {"map (default)": [], "sampled": [], "ompl-rrtconnect": []}
+    rows = {"map (default)": [], "sampled": [], "rrtconnect exact": [], "rrtconnect grid": []}
     rng = np.random.default_rng(0)
     for m in range(args.maps):
         gm = kinds[m % len(kinds)](1000 + m)
@@ -58,18 +65,22 @@ def main(argv=None) -> int:
             for name, mode in (("map (default)", "map"), ("sampled", "sampled")):
                 d = gm.domain(robot_radius=0.2)  # fresh: nothing cached
                 r = Planner(d, None, PlannerConfig(roadmap=mode)).plan(s, g)
+                MapRoadmap.join_builds()  # untimed: a background build must not slow the next query
                 ok = r.success and bool(d.edges_valid(r.path[:-1], r.path[1:]).all())
                 rows[name].append((ok, r.planning_time_s, r.cost / optimum if ok else np.nan))
-            o = solve_with_ompl("ompl-rrtconnect", probe, s, g, 1.0, seed=m)
-            rows["ompl-rrtconnect"].append((o["success"], o["time_s"], o["cost"] / optimum if o["success"] else np.nan))
+            for checker in ("exact", "grid"):
+                o = solve_with_ompl("ompl-rrtconnect", probe, s, g, 1.0, seed=m,
+                                    checker="domain" if checker == "exact" else "grid")
+                rows[f"rrtconnect {checker}"].append((o["success"], o["time_s"],
+                                                      o["cost"] / optimum if o["success"] else np.nan))
         print(f"map {m + 1}/{args.maps} ({gm.name})", file=sys.stderr, flush=True)
     print(f"{args.maps} held-out {args.size}x{args.size} maps x {args.queries} queries, robot radius 0.2 m")
-    print(f"{'method':16s} success  median ms  p95 ms  cost / grid optimum (mean, max)")
+    print(f"{'method':17s} success  median ms  p95 ms  cost / grid optimum (mean, max)")
     for name, res in rows.items():
         ok = np.array([r[0] for r in res])
         t = np.array([r[1] for r in res]) * 1e3
         c = np.array([r[2] for r in res])
-        print(f"{name:16s} {ok.mean():7.2f} {np.median(t):10.1f} {np.percentile(t, 95):7.1f}  "
+        print(f"{name:17s} {ok.mean():7.2f} {np.median(t):10.1f} {np.percentile(t, 95):7.1f}  "
               f"{np.nanmean(c):.3f}, {np.nanmax(c):.3f}")
     return 0
 

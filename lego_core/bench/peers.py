@@ -1,6 +1,7 @@
 """OMPL planners as peers (PyPI's ``ompl`` 2.0.1): PRM, PRMstar, RRTConnect on the same worlds, with
 our validity checker plugged in as a StateValidityChecker and our exact edge test as a
-MotionValidator, each with the same time budget.
+MotionValidator, each with the same time budget (``checker="grid"``, for occupancy maps: a grid
+look-up per state and OMPL's discrete motion checks instead, see ``grid_validity``).
 
 Time to first solution: ``solve(budget)`` returns at the first exact solution for PRM and
 RRTConnect; PRMstar, an optimizing planner, is given a PathLengthOptimizationObjective whose cost
@@ -25,7 +26,34 @@ def _silence():
     os.dup2(devnull, 2)
 
 
-def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, seed: int) -> dict:
+#: ``solve_with_ompl`` checkers: "domain" (the domain's is_valid per state and its exact edge test
+#: as the MotionValidator) or "grid" (occupancy maps: one look-up in the inflated grid per state,
+#: OMPL's own discrete motion validator; see ``grid_validity``).
+CHECKERS = ("domain", "grid")
+#: "grid": OMPL checks states along a motion every this many grid cells.
+GRID_MOTION_RESOLUTION_CELLS = 0.5
+
+
+def grid_validity(domain):
+    """A state validity function for OMPL that is a single look-up in an occupancy domain's inflated
+    grid (cells outside the map are blocked): plain Python on a bytes copy of the grid, no numpy per
+    state, so OMPL's per-state callback costs what a C++ checker's Python call costs."""
+    grid = domain.grid
+    h, w = grid.shape
+    cells = grid.blocked.tobytes()
+    x0, y0 = grid.origin
+    inv = 1.0 / grid.resolution
+    floor = math.floor
+
+    def valid(s) -> bool:
+        c, r = floor((s[0] - x0) * inv), floor((s[1] - y0) * inv)
+        return 0 <= r < h and 0 <= c < w and not cells[r * w + c]
+
+    return valid
+
+
+def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, seed: int,
+                    checker: str = "domain") -> dict:
     from ompl import base as ob
     from ompl import geometric as og
     from ompl import util as ou
@@ -40,19 +68,28 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
         bounds.setHigh(i, float(domain.upper[i]))
     space.setBounds(bounds)
     si = ob.SpaceInformation(space)
+    if checker not in CHECKERS:
+        raise ValueError(f"checker must be one of {CHECKERS}, got {checker!r}")
+    if checker == "grid":
+        if not hasattr(domain, "grid") or dim != 2:
+            raise ValueError("checker 'grid' needs an occupancy-grid domain")
+        si.setStateValidityChecker(grid_validity(domain))
+        # OMPL's discrete motion validator: states every GRID_MOTION_RESOLUTION_CELLS cells
+        si.setStateValidityCheckingResolution(
+            GRID_MOTION_RESOLUTION_CELLS * domain.grid.resolution / space.getMaximumExtent())
+    else:
+        def valid(s):
+            return bool(domain.is_valid(np.array([[s[i] for i in range(dim)]]))[0])
 
-    def valid(s):
-        return bool(domain.is_valid(np.array([[s[i] for i in range(dim)]]))[0])
+        class Motion(ob.MotionValidator):
+            def checkMotion(self, s1, s2, *args):
+                a = np.array([[s1[i] for i in range(dim)]])
+                b = np.array([[s2[i] for i in range(dim)]])
+                return bool(domain.edges_valid(a, b)[0])
 
-    class Motion(ob.MotionValidator):
-        def checkMotion(self, s1, s2, *args):
-            a = np.array([[s1[i] for i in range(dim)]])
-            b = np.array([[s2[i] for i in range(dim)]])
-            return bool(domain.edges_valid(a, b)[0])
-
-    si.setStateValidityChecker(valid)
-    motion = Motion(si)
-    si.setMotionValidator(motion)
+        si.setStateValidityChecker(valid)
+        motion = Motion(si)
+        si.setMotionValidator(motion)
     si.setup()
     pdef = ob.ProblemDefinition(si)
     s, g = space.allocState(), space.allocState()
