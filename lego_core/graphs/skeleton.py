@@ -153,8 +153,8 @@ class MapSkeleton:
                                [len(on_skeleton), len(at_corner), len(in_open)])
         #: Each node's join radius (metres): radius_factor times its lattice pitch (skeleton and
         #: corner nodes: spacing).
-        self.join_radius = cfg.radius_factor * res * np.concatenate(
-            [skeleton_pitch[on_skeleton], np.full(len(at_corner), spacing), pitch[in_open]]).astype(float)
+        pitches = np.concatenate([skeleton_pitch[on_skeleton], np.full(len(at_corner), spacing), pitch[in_open]])
+        self.join_radius = cfg.radius_factor * pitches.astype(float) * res  # as ``radius`` for pitch = spacing
         # a node sits a little off its cell's centre, by different amounts in x and y: lines between
         # cell centres run exactly through cell corners, where whether a path touches a blocked cell
         # is a matter of rounding (a judge that samples the path may see it inside one)

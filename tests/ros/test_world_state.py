@@ -84,3 +84,43 @@ def test_cold_start_waits_for_the_first_map_when_a_publisher_is_known():
     t0 = time.monotonic()
     assert st2.current(0.2, first_map_expected=True) == (None, 0)
     assert time.monotonic() - t0 >= 0.15
+
+
+def _snap(data, seq, resolution=0.05, frame="map"):
+    from builtin_interfaces.msg import Time
+
+    from lego_planner_ros.convert import MapSnapshot
+
+    return MapSnapshot(data, resolution, (0.0, 0.0, 0.0), frame, Time(sec=100 + seq), seq)
+
+
+def test_world_cache_reuses_a_world_of_the_same_cells_and_settings():
+    import numpy as np
+
+    from lego_planner_ros.params import Settings
+    from lego_planner_ros.world import WorldCache, build_world
+
+    a = np.zeros((60, 80), dtype=np.int8)
+    a[20:40, 30:35] = 100
+    b = a.copy()
+    b[0, 0] = 100
+    s = Settings(sampler="halton")
+    cache = WorldCache(max_worlds=2)
+    first, _ = build_world(_snap(a, 1), s)
+    cache.add(first)
+    again = cache.reuse(_snap(a.copy(), 3), s)  # the same cells in a new message
+    assert again is not None and again.map.seq == 3 and again.map.stamp.sec == 103
+    assert again.domain is first.domain and again.planner is first.planner
+    assert first.map.seq == 1  # the cached world itself is unchanged
+    assert cache.reuse(_snap(b, 4), s) is None  # one cell differs
+    assert cache.reuse(_snap(a, 5, resolution=0.1), s) is None
+    assert cache.reuse(_snap(a, 6, frame="odom"), s) is None
+    assert cache.reuse(_snap(a, 7), Settings(sampler="halton", robot_radius=0.3)) is None  # other settings
+    # the oldest world goes beyond max_worlds
+    for k, data in enumerate((b, np.ones_like(a) * 0)):
+        data = data.copy()
+        data[1, 1 + k] = 100
+        cache.add(build_world(_snap(data, 10 + k), s)[0])
+    assert len(cache) == 2 and cache.reuse(_snap(a, 12), s) is None
+    cache.clear()
+    assert len(cache) == 0

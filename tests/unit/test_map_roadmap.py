@@ -1,0 +1,128 @@
+"""The map roadmap (graphs.map_roadmap, over graphs.skeleton): coarse levels, the pooled query graph,
+exact shortest paths, and the order of a cold query's work."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse.csgraph import dijkstra
+
+from lego_core.domains import map_generators as mg
+from lego_core.domains.occupancy import OccupancyGridDomain
+from lego_core.graphs.csr import path_from_predecessors
+from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
+from lego_core.graphs.skeleton import OPEN, MapSkeleton, SkeletonConfig
+from lego_core.planner import Planner, PlannerConfig, path_cost
+from lego_core.search.grid_search import grid_shortest_path
+
+
+def _hall(n=240, res=0.05):
+    """A wide hall with a few pillars and one long wall with a gap: lots of open space."""
+    g = np.zeros((n, n), dtype=np.int8)
+    g[:3, :] = g[-3:, :] = g[:, :3] = g[:, -3:] = 100
+    g[60:64, 3:200] = 100
+    for r, c in ((150, 60), (150, 150), (200, 100)):
+        g[r:r + 10, c:c + 10] = 100
+    return OccupancyGridDomain(g, res, (0.0, 0.0, 0.0), robot_radius=0.15)
+
+
+def _queries(domain, count, seed):
+    rng = np.random.default_rng(seed)
+    free = np.argwhere(~domain.grid.blocked)
+    out = []
+    while len(out) < count:
+        a, b = free[rng.integers(len(free), size=2)]
+        s, g = domain.grid.cell_centers(*a), domain.grid.cell_centers(*b)
+        if np.linalg.norm(s - g) > 1.0 and domain.same_component(s, g):
+            out.append((s, g))
+    return out
+
+
+def _reference_path(mr: MapRoadmap, start, goal):
+    """The query as the simplest correct code does it: a fresh graph with a start row, a Dijkstra
+    over the whole graph, the best joined goal node, pruning."""
+    direct, (ns, ds), (ng, dg) = mr._joins(start, goal)
+    if direct:
+        return np.stack([start, goal])
+    n, g = len(mr.vertices), mr.graph
+    graph = sparse.csr_matrix((np.concatenate([g.data, ds]), np.concatenate([g.indices, ns]),
+                               np.append(g.indptr, g.nnz + len(ns))), shape=(n + 1, n + 1))
+    dist, pred = dijkstra(graph, indices=n, return_predecessors=True)
+    best = int(np.argmin(dist[ng] + dg))
+    idx = path_from_predecessors(pred, n, int(ng[best]))
+    return prune_path(mr.domain, np.vstack([start[None], mr.vertices[idx[1:]], goal[None]]))
+
+
+def test_coarse_levels_thin_open_space_only():
+    d = _hall()
+    fine = MapSkeleton(d, SkeletonConfig())
+    coarse = MapSkeleton(d, SkeletonConfig(coarse_levels=3))
+    assert len(coarse) < 0.7 * len(fine)
+    assert np.count_nonzero(coarse.kinds == OPEN) < np.count_nonzero(fine.kinds == OPEN)
+    # nodes near obstacles (clearance below 2 spacings) are the same ones
+    clr = d.grid.clearance() / d.grid.resolution
+    near = lambda sk: {(r, c) for r, c in zip(sk.rows, sk.cols) if clr[r, c] < 2 * sk.spacing}  # noqa: E731
+    assert near(fine) == near(coarse)
+    # a coarse node joins farther: radius_factor times its own pitch
+    assert coarse.join_radius.max() > coarse.radius and np.all(fine.join_radius == fine.radius)
+
+
+def test_map_roadmap_paths_are_valid_and_near_the_grid_optimum():
+    d = _hall()
+    mr = MapRoadmap(d)
+    for s, g in _queries(d, 12, seed=1):
+        path = mr.shortest_path(s, g)
+        assert path is not None
+        assert np.allclose(path[0], s) and np.allclose(path[-1], g)
+        assert d.edges_valid(path[:-1], path[1:]).all()
+        assert path_cost(d, path) <= 1.05 * grid_shortest_path(d, s, g).cost
+
+
+def test_query_equals_a_full_dijkstra_and_the_pool_keeps_no_state():
+    d = mg.maze(96, corridor=3, wall=1, seed=2, resolution=0.1).domain(robot_radius=0.1)
+    mr = MapRoadmap(d)
+    queries = _queries(d, 10, seed=3)
+    first = [mr.shortest_path(s, g) for s, g in queries]
+    for (s, g), path in zip(queries, first):
+        assert np.allclose(path, _reference_path(mr, s, g))
+    # again, in reverse order, and from 4 threads at once: the same paths
+    assert all(np.array_equal(a, mr.shortest_path(s, g)) for (s, g), a in reversed(list(zip(queries, first))))
+    out = {}
+
+    def run(t):
+        out[t] = [mr.shortest_path(s, g) for s, g in queries]
+
+    threads = [threading.Thread(target=run, args=(t,)) for t in range(4)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    for paths in out.values():
+        assert all(np.array_equal(a, b) for a, b in zip(paths, first))
+
+
+def test_cold_query_answers_before_the_map_roadmap_build_starts(monkeypatch):
+    """A cold "map" query answers from the sampled roadmap first and starts the map roadmap build
+    after that answer (a build beside it would share the GIL with it); the next query uses it."""
+    d = mg.room_grid(100, rooms=4, door=6, seed=3, resolution=0.1).domain(robot_radius=0.2)
+    planner = Planner(d, None, PlannerConfig())
+    order = []
+    sampled, start_building = Planner._plan, MapRoadmap.start_building.__func__
+
+    def plan_sampled(self, *args, **kwargs):
+        order.append("sampled")
+        return sampled(self, *args, **kwargs)
+
+    def build(cls, domain, on_ready=None):
+        order.append("build")
+        return start_building(cls, domain, on_ready)
+
+    monkeypatch.setattr(Planner, "_plan", plan_sampled)
+    monkeypatch.setattr(MapRoadmap, "start_building", classmethod(build))
+    (s, g), = _queries(d, 1, seed=4)
+    first = planner.plan(s, g)
+    assert first.success and order == ["sampled", "build"]
+    assert MapRoadmap.join_builds(30.0) and MapRoadmap.ready(d) is not None
+    second = planner.plan(s, g)
+    assert second.success and second.stats["roadmap"] == "map" and order == ["sampled", "build"]
