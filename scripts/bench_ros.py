@@ -8,7 +8,9 @@ Maps: the bundled TurtleBot3 sandbox (384 x 384 cells, 0.05 m), Nav2's depot (60
 (100 m x 100 m at 0.05 m: rack rows with 2.6 m aisles, cross aisles, pillars). Queries: random pairs of
 free cells in the largest free component of the inflated map (seeded), so every query has a path.
 One request at a time; the round trip is measured around ``call_async`` .. result, after a few
-warm-up requests. Node parameters: config/planner.yaml (sampler lego -> Halton fallback until a
+warm-up requests, and (unless --no-wait-roadmap) after the node logged its map roadmap ready: the
+warm case; queries during the background build are answered by the sampled roadmap and share
+the CPU with the build, so the time from publishing to the map roadmap is reported apart. Node parameters: config/planner.yaml (sampler lego -> Halton fallback until a
 model exists, 500 samples, robot radius 0.2 m, shortcut, roadmap markers published unless
 --no-roadmap). Results: a table on stdout and bench_out/bench_ros.json.
 """
@@ -85,6 +87,8 @@ def main(argv=None) -> int:
     ap.add_argument("--requests", type=int, default=200, help="measured requests per map")
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--no-roadmap", action="store_true", help="publish_roadmap:=false")
+    ap.add_argument("--no-wait-roadmap", action="store_true",
+                    help="measure right after the map is accepted, while its map roadmap may still be building")
     ap.add_argument("--params-file", type=Path, default=ROOT / "config" / "planner.yaml")
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="extra node parameter, e.g. --set path_resolution:=0.1 (repeatable)")
@@ -128,6 +132,10 @@ def main(argv=None) -> int:
                 cs.publish_map(map_to_msg(data, res, origin))
                 wait_log(log, r"map #\d+ accepted", k + 1, 120.0)
                 map_ready = time.monotonic() - t0
+                roadmap_ready = None
+                if not args.no_wait_roadmap:
+                    wait_log(log, rf"map #{k + 1}: map roadmap (ready|build failed)", 1, 300.0)
+                    roadmap_ready = time.monotonic() - t0
                 pairs = pick_queries(data, res, origin, 0.2, args.requests + args.warmup,
                                      args.seed + k)
                 rtt, plan_t, codes = [], [], {}
@@ -144,6 +152,7 @@ def main(argv=None) -> int:
                     codes[ErrorCode(resp.error_code).name] = codes.get(ErrorCode(resp.error_code).name, 0) + 1
                 rtt_ms, plan_ms = np.array(rtt) * 1e3, np.array(plan_t) * 1e3
                 row = {"map": name, "cells": int(data.size), "map_publish_to_ready_s": round(map_ready, 3),
+                       "map_publish_to_map_roadmap_s": roadmap_ready and round(roadmap_ready, 3),
                        "round_trip_ms": {"median": float(np.median(rtt_ms)), "p95": float(np.percentile(rtt_ms, 95)),
                                          "max": float(rtt_ms.max())},
                        "planning_ms": {"median": float(np.median(plan_ms)), "p95": float(np.percentile(plan_ms, 95))},
@@ -152,7 +161,9 @@ def main(argv=None) -> int:
                 print(f"{name:22s} round trip median {row['round_trip_ms']['median']:7.1f} ms  "
                       f"p95 {row['round_trip_ms']['p95']:7.1f} ms  max {row['round_trip_ms']['max']:7.1f} ms | "
                       f"planning median {row['planning_ms']['median']:6.1f} ms p95 {row['planning_ms']['p95']:6.1f} ms"
-                      f" | map ready {map_ready:.2f} s | {codes}", flush=True)
+                      f" | map ready {map_ready:.2f} s"
+                      + (f", map roadmap {roadmap_ready:.2f} s" if roadmap_ready is not None else "")
+                      + f" | {codes}", flush=True)
     finally:
         rc = stop_node(proc, signal.SIGINT)
     report["node_exit_code"] = rc
