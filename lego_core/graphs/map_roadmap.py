@@ -3,12 +3,17 @@
 Uniform roadmaps (Halton, and the learned nodes beside them) miss the corridors of mazes and the
 doors of room grids; ``MapRoadmap`` is the per-map answer (``graphs.skeleton.MapSkeleton``'s nodes
 and edges, every edge checked once when the map is built). A query joins start and goal to their
-``k`` nearest visible nodes (8k once if none is visible) and runs one Dijkstra from the start with
-an early exit (scipy's Dijkstra has no target: a distance limit from 1.5x the straight-line
-distance, tripled until the best goal total lies within it; exact once it does). The path is
-then pruned (``prune_path``). Built once per domain object (``MapRoadmap.of``), optionally in the
-background (``MapRoadmap.start_building``), so that a map's ingest does not wait for it.
-Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows).
+``k`` nearest visible nodes (8k once if none is visible; the direct segment and both joins in one
+batched check) and runs one Dijkstra from the start with an early exit (scipy's Dijkstra has no
+target: a distance limit of 1.5x the straight-line distance; when the best goal total lies beyond
+it, a second run with that total as the limit, which is exact; tripled while no goal node is
+reached), on a pooled copy of the graph whose start row is rewritten per query. The path is then
+pruned (``prune_path``). The skeleton's nodes are sparser far from obstacles
+(``SkeletonConfig.coarse_levels``, ``MapRoadmap.SKELETON``). Built once per domain object
+(``MapRoadmap.of``), optionally in the background (``MapRoadmap.start_building``), so that a map's
+ingest does not wait for it.
+Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows) and "Node
+performance (session 5)".
 """
 from __future__ import annotations
 
