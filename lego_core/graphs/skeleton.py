@@ -54,8 +54,6 @@ class SkeletonConfig:
     #: SkeletonSampler's nodes). Wide space (a warehouse's 2.6 m aisles at 0.05 m cells) needs no
     #: node every ``spacing`` cells: the pruned path is straight there anyway.
     coarse_levels: int = 0
-    #: Clearance (units of spacing) where level 1 begins: level L = floor(log2(c / (coarse_scale * spacing))).
-    coarse_scale: float = 1.0
     #: r-disc radius for joining nodes, in units of spacing (cells).
     radius_factor: float = 3.0
     #: Neighbours each node is joined to in ``roadmap()`` (nearest first, within the radius);
@@ -78,8 +76,6 @@ class SkeletonConfig:
         if not (self.radius_factor > 0 and self.lazy_radius_factor > 0):
             raise ValueError(f"radius_factor and lazy_radius_factor must be > 0, got "
                              f"{self.radius_factor}, {self.lazy_radius_factor}")
-        if not self.coarse_scale > 0:
-            raise ValueError(f"coarse_scale must be > 0, got {self.coarse_scale}")
         if not (0 <= self.coarse_levels <= 8):
             raise ValueError(f"coarse_levels must be in 0..8, got {self.coarse_levels}")
         if self.k_nearest is not None and self.k_nearest < 1:
@@ -174,7 +170,7 @@ class MapSkeleton:
         top = self.config.coarse_levels
         if top == 0 or len(clearance) == 0:
             return np.zeros(len(clearance), dtype=np.int64)
-        ratio = np.maximum(np.asarray(clearance, float) / (self.config.coarse_scale * spacing), 1.0)
+        ratio = np.maximum(np.asarray(clearance, float) / spacing, 1.0)
         return np.clip(np.floor(np.log2(ratio)).astype(np.int64), 0, top)
 
     # -- the checked graph -----------------------------------------------------------------------

@@ -126,3 +126,11 @@ def test_cold_query_answers_before_the_map_roadmap_build_starts(monkeypatch):
     assert MapRoadmap.join_builds(30.0) and MapRoadmap.ready(d) is not None
     second = planner.plan(s, g)
     assert second.success and second.stats["roadmap"] == "map" and order == ["sampled", "build"]
+
+
+def test_coarse_levels_out_of_range_is_refused():
+    import pytest
+
+    for bad in (-1, 9):
+        with pytest.raises(ValueError, match="coarse_levels must be in 0..8"):
+            SkeletonConfig(coarse_levels=bad)
