@@ -213,9 +213,9 @@ _DIRECT_POSES = (_slots_of(Point) >= {"_x", "_y", "_z", "_check_fields"}
 
 def _pose_stamped_list(header: Header, xy: list, qz: list, qw: list) -> list:
     """PoseStamped messages (sharing ``header``) at the given positions and yaw quaternions, equal to
-    ones built by the constructors. A pose is ~30 us through the generated constructors (keyword
-    parsing, a type assertion per field) and ~3 us by filling the slots: 1200 poses (60 m at
-    0.05 m) 36 -> 4 ms."""
+    ones built by the constructors, which cost ~6x more (keyword parsing, a type assertion per
+    field): 1201 poses (60 m at 0.05 m) 19 ms through the constructors, 3.4 ms by filling the slots
+    (same process, load ~9; docs/measurements.md, "Node performance (session 5)")."""
     if not _DIRECT_POSES:
         out = []
         for (x, y), z, w in zip(xy, qz, qw):
