@@ -6,6 +6,16 @@
 Writes MODEL.pt (weights + config + normalization + provenance, loadable with
 torch.load(weights_only=True)), MODEL.log.json (per-epoch losses, timing, config) and
 MODEL.loss.png (the loss curves) next to it.
+
+The map-agnostic map model (``lego_core.model.map_fcn``; ``--model-kind map``, the default for a
+``genmap`` dataset, for --maps and for an --init map model):
+
+  lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt        # the shipped model
+  lego-train --maps building.yaml --robot-radius 0.2 --init models/lego_maps.pt --out building.pt
+             # fine-tune on one map: generate LEGO problems on it, extract, fine-tune (a few minutes)
+
+A map model writes MODEL.pt and MODEL.log.json (per-epoch cross entropies, the held-out cross
+entropy of the initial model and of a free-area-uniform density for comparison).
 """
 from __future__ import annotations
 
@@ -23,15 +33,19 @@ from lego_core.model.train import DEVICES, resolve_device, train_cvae
 def build_parser() -> argparse.ArgumentParser:
     d = CVAEConfig()
     p = argparse.ArgumentParser(prog="lego-train", description=__doc__.split("\n\n")[0])
-    p.add_argument("--dataset", type=Path, required=True, help="a .npz written by lego-dataset")
+    p.add_argument("--dataset", type=Path, help="a .npz written by lego-dataset (or --maps)")
     p.add_argument("--out", type=Path, required=True, help="checkpoint to write (.pt)")
-    p.add_argument("--epochs", type=int, default=d.max_epochs, help="maximum epochs (early stopping may end sooner)")
+    p.add_argument("--epochs", type=int, default=None,
+                   help=f"maximum epochs (early stopping may end sooner; default {d.max_epochs}, map model 30, "
+                        f"fine-tuning 12)")
     p.add_argument("--latent", type=int, default=d.latent_dim, help="latent size (paper: 3 in 2D)")
     p.add_argument("--kl-weight", type=float, default=d.kl_weight, help="lambda of the KL term")
     p.add_argument("--hidden", type=int, nargs="+", default=list(d.hidden), help="hidden layer sizes")
     p.add_argument("--batch-size", type=int, default=d.batch_size)
-    p.add_argument("--lr", type=float, default=d.learning_rate)
-    p.add_argument("--patience", type=int, default=d.patience, help="early-stopping patience (epochs)")
+    p.add_argument("--lr", type=float, default=None,
+                   help=f"Adam learning rate (default {d.learning_rate:g}; map model 3e-3, fine-tuning 1e-3)")
+    p.add_argument("--patience", type=int, default=None,
+                   help=f"early-stopping patience in epochs (default {d.patience}; map model 5)")
     p.add_argument("--val-fraction", type=float, default=d.val_fraction, help="held-out share of worlds")
     p.add_argument("--seed", type=int, default=d.seed)
     p.add_argument("--condition-grid", type=int, default=None, metavar="N",
@@ -47,7 +61,32 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--device", choices=DEVICES, default="auto",
                    help="where to train: auto = CUDA when a GPU is present, else cpu (the checkpoint loads anywhere)")
     p.add_argument("--no-progress", action="store_true")
+    m = p.add_argument_group("map model (lego_core.model.map_fcn)")
+    m.add_argument("--model-kind", choices=("auto", "cvae", "map"), default="auto",
+                   help="cvae: the paper's CVAE; map: the map-agnostic map model; auto: map for a genmap "
+                        "dataset, --maps or a map-model --init, else cvae")
+    m.add_argument("--maps", type=Path, nargs="+", help="fine-tune (or train) on these map_server maps: "
+                   "LEGO problems are generated on them first")
+    m.add_argument("--init", type=Path, help="map model to start from (fine-tuning)")
+    m.add_argument("--robot-radius", type=float, default=0.2, help="--maps: metres of obstacle inflation")
+    m.add_argument("--problems", type=int, default=120, help="--maps: problems generated per map")
+    m.add_argument("--workers", type=int, default=2, help="--maps: dataset worker processes")
+    m.add_argument("--time-budget", type=float, default=None, metavar="S",
+                   help="map model: stop training after the epoch that passes S seconds")
     return p
+
+
+def model_kind(args, meta: dict | None = None) -> str:
+    """'map' or 'cvae' (``--model-kind auto``: map for --maps, an --init, or a genmap dataset)."""
+    if args.model_kind != "auto":
+        return args.model_kind
+    if args.maps or args.init or (meta or {}).get("domain") == "genmap":
+        return "map"
+    return "cvae"
+
+
+def _or(value, default):
+    return default if value is None else value
 
 
 def sha256_of(path: Path) -> str:
@@ -78,6 +117,17 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     from lego_core.data.dataset import DatasetError, load_dataset
 
+    if (args.dataset is None) == (args.maps is None):
+        print("lego-train: give either --dataset FILE or --maps MAP.yaml ...", file=sys.stderr)
+        return 2
+    if args.maps is not None:
+        if model_kind(args) != "map":
+            print("lego-train: --maps trains the map model (--model-kind map)", file=sys.stderr)
+            return 2
+        from lego_core.cli.train_map import main_map
+
+        return main_map(args, None)
+
     try:
         device = resolve_device(args.device)
     except ValueError as exc:
@@ -88,6 +138,10 @@ def main(argv=None) -> int:
     except DatasetError as exc:
         print(f"lego-train: {exc}", file=sys.stderr)
         return 2
+    if model_kind(args, ds.meta) == "map":
+        from lego_core.cli.train_map import main_map
+
+        return main_map(args, ds)
     if ds.num_rows < 10:
         print(f"lego-train: {args.dataset} has only {ds.num_rows} target rows; generate more problems", file=sys.stderr)
         return 2
@@ -113,8 +167,9 @@ def main(argv=None) -> int:
             return 2
     try:
         config = CVAEConfig(x_dim=ds.dim, y_dim=y.shape[1], latent_dim=args.latent, hidden=tuple(args.hidden),
-                            kl_weight=args.kl_weight, learning_rate=args.lr, batch_size=args.batch_size,
-                            max_epochs=args.epochs, patience=args.patience, val_fraction=args.val_fraction,
+                            kl_weight=args.kl_weight, learning_rate=_or(args.lr, CVAEConfig.learning_rate),
+                            batch_size=args.batch_size, max_epochs=_or(args.epochs, CVAEConfig.max_epochs),
+                            patience=_or(args.patience, CVAEConfig.patience), val_fraction=args.val_fraction,
                             seed=args.seed, augment=augment, condition_encoder=args.condition_encoder)
     except ValueError as exc:
         print(f"lego-train: {exc}", file=sys.stderr)

@@ -52,6 +52,11 @@ def save_checkpoint(path: str | Path, model: CVAE, x_norm: Normalizer, y_norm: N
         "training": _plain(training),
         "code_version": __version__,
     }
+    write_payload(path, payload)
+
+
+def write_payload(path: str | Path, payload: dict) -> None:
+    """``torch.save`` a checkpoint dict atomically (a temporary file renamed into place), readable by all."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".tmp")
@@ -147,6 +152,19 @@ def load_checkpoint(path: str | Path, shared: bool = False) -> LoadedModel:
                     _shared.pop(next(iter(_shared)))
                 _shared[key] = loaded
             return loaded
+    payload = read_payload(path)
+    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
+        raise CheckpointError(f"{path}: not a lego-planner model (expected format {FORMAT!r})")
+    missing = [k for k in _REQUIRED if k not in payload]
+    if missing:
+        raise CheckpointError(f"{path}: checkpoint lacks {missing}")
+    return LoadedModel(payload, path)
+
+
+def read_payload(path: str | Path) -> dict:
+    """A checkpoint file's dict, read with ``weights_only=True``; CheckpointError with the reason
+    if the file is missing, not a torch zip, holds objects other than plain data, or is not a dict."""
+    path = Path(path)
     if not path.is_file():
         raise CheckpointError(f"model file not found: {path}")
     if not zipfile.is_zipfile(path):  # torch.save has written zip archives since torch 1.6
@@ -159,9 +177,32 @@ def load_checkpoint(path: str | Path, shared: bool = False) -> LoadedModel:
     except (RuntimeError, EOFError, zipfile.BadZipFile, OSError, ValueError) as exc:
         raise CheckpointError(f"{path}: not a readable torch checkpoint (corrupt or truncated?): "
                               f"{str(exc).splitlines()[0] if str(exc) else type(exc).__name__}") from None
-    if not isinstance(payload, dict) or payload.get("format") != FORMAT:
-        raise CheckpointError(f"{path}: not a lego-planner model (expected format {FORMAT!r})")
-    missing = [k for k in _REQUIRED if k not in payload]
-    if missing:
-        raise CheckpointError(f"{path}: checkpoint lacks {missing}")
-    return LoadedModel(payload, path)
+    if not isinstance(payload, dict):
+        raise CheckpointError(f"{path}: not a lego-planner model (not a checkpoint dict)")
+    return payload
+
+
+_formats: dict = {}  # (resolved path, mtime_ns, size) -> format string, for checkpoint_format
+
+
+def checkpoint_format(path: str | Path) -> str:
+    """The ``format`` string of a checkpoint file ("lego-cvae/1", "lego-mapfcn/1", ...), remembered
+    per unchanged file (the samplers' registry asks it to pick the loader); CheckpointError if the
+    file cannot be read."""
+    path = Path(path)
+    try:
+        st = path.resolve().stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
+    except OSError:
+        key = None
+    with _shared_lock:
+        hit = _formats.get(key) if key else None
+    if hit is not None:
+        return hit
+    fmt = str(read_payload(path).get("format", ""))
+    if key:
+        with _shared_lock:
+            if len(_formats) >= 64:
+                _formats.pop(next(iter(_formats)))
+            _formats[key] = fmt
+    return fmt

@@ -1,0 +1,120 @@
+"""The map-agnostic learned sampler: nodes drawn from the map model's density over blocks.
+
+Per map (once, cached per domain object like ``graphs.world``'s per-world state): the map's raster
+at the robot's scale and the network's per-block coefficients (one convolution). Per query: the
+start/goal features of the candidate blocks, one dot product per block, a softmax, ``n`` blocks
+drawn by inverse CDF from the query's generator, one uniform point in a free map cell of each
+(``MapRaster.draw_in_blocks``): every node is valid, nothing is rejected, no torch call.
+
+``min_spacing`` > 0 spreads the nodes as the CVAE sampler does: ``candidates * n`` draws thinned
+in draw order (``thinning.thin_to``), topped up unthinned if too few remain.
+
+The model is used only on maps inside its recorded range (``model.map_checkpoint``);
+``load_map_sampler`` raises ``CheckpointError`` with the reason otherwise, which the sampler
+registry turns into the Halton fallback with that reason.
+"""
+from __future__ import annotations
+
+import threading
+import weakref
+from dataclasses import dataclass
+
+import numpy as np
+
+from lego_core.model.checkpoint import CheckpointError
+from lego_core.model.map_raster import MapRaster, query_features, rasterize
+from lego_core.problem import Problem
+from lego_core.samplers.base import Sampler
+from lego_core.samplers.thinning import thin_to
+
+
+@dataclass(frozen=True, eq=False)
+class MapFeatures:
+    """What the sampler keeps per map: the raster, the candidate blocks' centres and coefficients."""
+
+    raster: MapRaster
+    centres: np.ndarray  # (n_c, 2) world coordinates
+    coef: np.ndarray  # float32 (len(QUERY_FEATURES), n_c)
+
+
+class MapLearnedSampler(Sampler):
+    uses_problem = True
+    learned = True
+
+    def __init__(self, model, name: str = "lego", min_spacing: float = 0.0, candidates: float = 3.0):
+        if not (np.isfinite(min_spacing) and min_spacing >= 0):
+            raise ValueError(f"min_spacing must be a finite number >= 0, got {min_spacing}")
+        if not (np.isfinite(candidates) and candidates >= 1):
+            raise ValueError(f"candidates must be a finite number >= 1, got {candidates}")
+        self.model = model
+        self.name = name
+        self.min_spacing = float(min_spacing)
+        self.candidates = float(candidates)
+        self.last_note = ""
+        self._features: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+        self._lock = threading.Lock()
+
+    def features(self, domain) -> MapFeatures:
+        """The per-map part (computed on the first query of a map, then reused)."""
+        with self._lock:
+            hit = self._features.get(domain)
+        if hit is not None:
+            return hit
+        feats = compute_features(self.model, domain)
+        with self._lock:
+            self._features[domain] = feats
+        return feats
+
+    def density(self, problem: Problem) -> tuple[MapFeatures, np.ndarray]:
+        """(the map's features, the query's probability of each candidate block)."""
+        f = self.features(problem.domain)
+        phi = query_features(f.raster, problem.start, problem.goal, centres=f.centres)
+        logits = np.einsum("qn,qn->n", f.coef, phi)
+        p = np.exp(logits - logits.max())
+        return f, p / p.sum()
+
+    def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
+        f, p = self.density(problem)
+        cdf = np.cumsum(p)
+
+        def draw(k: int) -> np.ndarray:
+            which = np.minimum(np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right"), len(cdf) - 1)
+            return f.raster.draw_in_blocks(which, rng)
+
+        if self.min_spacing <= 0:
+            return draw(n), n
+        m = int(np.ceil(self.candidates * n))
+        out = thin_to(draw(m), n, self.min_spacing)
+        short = n - len(out)
+        if short > 0:  # rare: too few spread draws; top up unthinned
+            out, m = np.concatenate([out, draw(short)]), m + short
+        return out, m
+
+    def describe(self) -> dict:
+        return {"name": self.name, "model": str(self.model.path), "kind": "map-fcn",
+                "min_spacing": self.min_spacing, "candidates": self.candidates, "range": self.model.range,
+                "dataset": self.model.dataset.get("path", "")}
+
+
+def compute_features(model, domain) -> MapFeatures:
+    """The map's raster and the network's coefficients at its candidate blocks."""
+    import torch
+
+    raster = rasterize(domain, model.config.cell_radii)
+    with torch.inference_mode():
+        coef = model.network(torch.from_numpy(raster.inputs)[None])[0].flatten(1)
+        coef = coef[:, torch.from_numpy(raster.candidates)].numpy().astype(np.float32)
+    return MapFeatures(raster, raster.block_centres(), np.ascontiguousarray(coef))
+
+
+def load_map_sampler(model_path, domain, name: str = "lego", min_spacing: float = 0.0,
+                     candidates: float = 3.0) -> MapLearnedSampler:
+    """The sampler of a map model for ``domain``; CheckpointError if the file is not a usable map
+    model or the map is outside the model's range (the message says which limit)."""
+    from lego_core.model.map_checkpoint import load_map_model
+
+    model = load_map_model(model_path, shared=True)
+    problem = model.range_problem(domain)
+    if problem:
+        raise CheckpointError(problem)
+    return MapLearnedSampler(model, name=name, min_spacing=min_spacing, candidates=candidates)
