@@ -24,6 +24,6 @@ planner_server:
     use_final_approach_orientation: false # Nav2: GridBased.use_final_approach_orientation
     # this planner's own (config/planner.yaml explains each)
     sampler: lego
-    model_path: models/lego_depot.pt
+    model_path: models/lego_maps.pt
     num_samples: 500
     planning_timeout: 2.0

@@ -7,9 +7,10 @@
     # A missing or unsuitable model is logged once; the node then samples Halton nodes and reports
     # "halton(fallback)" as the sampler in every PlanStats.
     sampler: lego
-    # The bundled model trained on maps/depot.yaml (scripts/make_models.sh depot). Relative paths:
-    # the working directory first, then the project directory.
-    model_path: models/lego_depot.pt
+    # The bundled map-agnostic model (scripts/make_models.sh maps): any map with a resolution of
+    # 0.025-0.1 m and a robot radius of 0.1-0.4 m. Relative paths: the working directory first,
+    # then the project directory.
+    model_path: models/lego_maps.pt
     # Which roadmap answers: map (the map's own checked skeleton roadmap, built in the background
     # after each map: mazes, rooms and caves need it; until it is ready, and where it has no path,
     # the sampled roadmap below answers), sampled (learned/Halton nodes, LazySP, densification:

@@ -65,8 +65,9 @@ class ParamSpec:
 
 
 SPECS: tuple[ParamSpec, ...] = (
-    ParamSpec("model_path", "models/lego_depot.pt",
-              "Learned sampler model (CVAE) for sampler lego/sp. Relative paths are looked up in the working "
+    ParamSpec("model_path", "models/lego_maps.pt",
+              "Learned sampler model for sampler lego/sp: the map-agnostic map model (any map in its range of "
+              "resolutions and robot radii) or a CVAE. Relative paths are looked up in the working "
               "directory, then in the project directory. Missing or unsuitable: Halton fallback.", "sampler"),
     ParamSpec("sampler", "lego", "Node sampler: " + " | ".join(LEARNED_SAMPLERS) + " (learned, need model_path) | " +
               " | ".join(classic_names()) + ".", "sampler", additional="one of " + ", ".join(SAMPLERS)),

@@ -3,7 +3,8 @@
 #
 #   scripts/make_models.sh            # all of them (about 25 min on 2 cores)
 #   scripts/make_models.sh 2d         # only the unit-square wall-world models (lego, sp, bottleneck, diverse)
-#   scripts/make_models.sh depot      # only the depot map model used by the demo and the node
+#   scripts/make_models.sh depot      # only the depot map model (a CVAE that serves only maps/depot.yaml)
+#   scripts/make_models.sh maps       # only the map-agnostic map model (the node's and lego-plan's default)
 #
 # Datasets go to data/ (not tracked); each checkpoint records the dataset's path, sha256 and config.
 set -euo pipefail
@@ -41,4 +42,15 @@ if [ "$what" = all ] || [ "$what" = depot ]; then
   $BIN/lego-dataset --domain map --maps maps/depot.yaml --robot-radius 0.2 --problems 1500 --scheme lego \
     --workers "$WORKERS" --seed 0 --out data/lego_depot.npz
   $BIN/lego-train --dataset data/lego_depot.npz --out models/lego_depot.pt --seed 0 --threads 1
+fi
+
+if [ "$what" = all ] || [ "$what" = maps ]; then
+  # The map-agnostic model (lego_core/model/map_fcn.py): LEGO targets on 320 generated maps (all six
+  # families of lego_core/data/map_families.py, robot radii 0.1-0.4 m, resolutions 0.025-0.1 m, half
+  # with unknown borders; master seed 0 -- scripts/bench_map_model.py tests on seed 1 and on the two
+  # Nav2 maps, which are never training maps), 4 problems each; then the FCN (lego-train picks the map
+  # model for a genmap dataset). About 25 min for the data and 10 min of training on 2 idle cores.
+  $BIN/lego-dataset --domain genmap --worlds 320 --problems 4 --problems-per-task 4 --scheme lego \
+    --workers "$WORKERS" --seed 0 --out data/lego_genmap.npz
+  $BIN/lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt --seed 0 --threads 1
 fi

@@ -3,9 +3,11 @@
   lego-plan --map maps/depot.yaml --start 2 2 --goal 25 12 --png out.png --json out.json
 
 The default sampler is ``lego``: the shipped model for the world (``models/lego_2d.pt`` for the
-generated wall worlds, ``models/lego_depot.pt`` for a map: a map model only serves the map it was
-trained on) makes 30 % of the roadmap, Halton the rest. When the model is missing or does not fit
-the world, the query runs with Halton sampling and the reason is printed (like the ROS node).
+generated wall worlds, ``models/lego_maps.pt`` for a map: the map-agnostic model, used on any map
+inside its range of resolutions and robot radii, 0.025-0.1 m and 0.1-0.4 m: give --robot-radius)
+makes 30 % of the roadmap, Halton the rest. When the model is missing or does not fit the world
+(e.g. the default robot radius 0), the query runs with Halton sampling and the reason is printed
+(like the ROS node).
 The planner defaults (shortcutting on, anytime densification, 2 s) are ``PlannerConfig``'s, the
 same as the node's ``config/planner.yaml``.
 
@@ -33,7 +35,9 @@ DEFAULTS = PlannerConfig()
 
 
 def default_model(sampler: str, on_map: bool) -> Path:
-    return PROJECT_ROOT / "models" / (f"{sampler}_depot.pt" if on_map else f"{sampler}_2d.pt")
+    """The shipped model of a learned sampler: models/<sampler>_maps.pt on a map (the map-agnostic
+    model; only lego_maps.pt is shipped), models/<sampler>_2d.pt in a generated wall world."""
+    return PROJECT_ROOT / "models" / (f"{sampler}_maps.pt" if on_map else f"{sampler}_2d.pt")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -52,7 +56,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="a learned sampler (CVAE checkpoint, --model) or a classic one")
     p.add_argument("--model", type=Path, default=None,
                    help="checkpoint of a learned sampler (default: models/<sampler>_2d.pt for --world-seed, "
-                        "models/<sampler>_depot.pt for --map)")
+                        "models/<sampler>_maps.pt for --map)")
     p.add_argument("--learned-ratio", type=float, default=DEFAULTS.learned_ratio,
                    help="share of the roadmap from a learned sampler (the rest: Halton)")
     p.add_argument("--learned-spacing", type=float, default=None,
