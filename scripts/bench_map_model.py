@@ -52,8 +52,11 @@ def main(argv=None) -> int:
     ap.add_argument("--sizes", default="100,200,500")
     ap.add_argument("--modes", default="fixed,anytime", help="fixed (no densification) and/or anytime")
     ap.add_argument("--model", default=str(ROOT / "models" / "lego_maps.pt"))
+    ap.add_argument("--nav2", default="tb3_sandbox,depot", help="Nav2 maps of maps/ to include (comma list, or '')")
     ap.add_argument("--json", type=Path, default=None)
     ap.add_argument("--seed", type=int, default=1, help="master seed of the held-out maps (training: 0)")
+    ap.add_argument("--spacing", type=float, default=0.0,
+                    help="learned nodes at least this many robot radii apart (SamplerOptions.min_spacing)")
     args = ap.parse_args(argv)
 
     import torch
@@ -63,7 +66,7 @@ def main(argv=None) -> int:
     from lego_core.data.problems import world_seed
     from lego_core.domains.occupancy import OccupancyGridDomain
     from lego_core.planner import Planner, PlannerConfig
-    from lego_core.samplers.registry import choose_sampler
+    from lego_core.samplers.registry import SamplerOptions, choose_sampler
 
     sizes = [int(v) for v in args.sizes.split(",")]
     modes = args.modes.split(",")
@@ -71,14 +74,15 @@ def main(argv=None) -> int:
         generated_world(world_seed(args.seed, i), i)))) for i in range(args.maps)]
     makers += [(name, name, (lambda name=name: OccupancyGridDomain.from_map_file(ROOT / "maps" / f"{name}.yaml",
                                                                                  robot_radius=0.2)))
-               for name in ("tb3_sandbox", "depot")]
+               for name in [m for m in args.nav2.split(",") if m]]
     rows = []
     rng = np.random.default_rng(0)
     for label, group, make in makers:
         probe = make()
         qs = queries_of(probe, args.queries, rng)
         warm = make()
-        warm_choice = {name: choose_sampler(name, warm, args.model) for name in ("halton", "lego")}
+        options = SamplerOptions(min_spacing=args.spacing * probe.robot_radius)
+        warm_choice = {name: choose_sampler(name, warm, args.model, options) for name in ("halton", "lego")}
         for qi, (s, g, opt) in enumerate(qs):
             for sampler in ("halton", "lego"):
                 for mode in modes:
@@ -87,7 +91,7 @@ def main(argv=None) -> int:
                             if temp == "cold":  # a fresh map object and sampler: all per-map work inside
                                 d = make()
                                 t0 = time.perf_counter()
-                                choice = choose_sampler(sampler, d, args.model)
+                                choice = choose_sampler(sampler, d, args.model, options)
                                 t_load = time.perf_counter() - t0
                             else:
                                 d, choice, t_load = warm, warm_choice[sampler], 0.0
@@ -100,7 +104,8 @@ def main(argv=None) -> int:
                             rows.append({"map": label, "group": group, "query": qi, "sampler": choice.label,
                                          "mode": mode, "n": n, "temp": temp, "success": ok,
                                          "time_s": r.planning_time_s + t_load, "load_s": t_load,
-                                         "cost_ratio": r.cost / opt if ok else None})
+                                         "cost_ratio": r.cost / opt if ok else None,
+                                         "edges": r.stats.get("num_edges"), "checked": r.stats.get("edges_checked")})
         print(f"{label} ({probe.shape[0]}x{probe.shape[1]}, res {probe.resolution:.3f}, r {probe.robot_radius:.2f}):"
               f" {len(qs)} queries", file=sys.stderr, flush=True)
     if args.json:
@@ -111,7 +116,7 @@ def main(argv=None) -> int:
         nq = len({(r["map"], r["query"]) for r in sel})
         print(f"\n{group}: {len({r['map'] for r in sel})} map(s), {nq} queries (cost: mean over the queries "
               f"both samplers solved)")
-        print(f"{'sampler':18s} {'mode':8s} {'N':>5s} {'temp':5s} success  median ms  p95 ms  cost/opt")
+        print(f"{'sampler':18s} {'mode':8s} {'N':>5s} {'temp':5s} success  median ms  p95 ms  cost/opt  edges checked")
         for mode in modes:
             for n in sizes:
                 for temp in ("cold", "warm"):
@@ -128,7 +133,8 @@ def main(argv=None) -> int:
                         c = [r["cost_ratio"] for r in x if (r["map"], r["query"]) in both]
                         print(f"{sampler:18s} {mode:8s} {n:5d} {temp:5s} {np.mean([r['success'] for r in x]):7.3f} "
                               f"{np.median(t):10.1f} {np.percentile(t, 95):7.1f}  "
-                              f"{np.mean(c) if c else float('nan'):.3f}")
+                              f"{np.mean(c) if c else float('nan'):.3f}  {np.median([r['edges'] for r in x]):6.0f} "
+                              f"{np.median([r['checked'] for r in x]):6.0f}")
     return 0
 
 

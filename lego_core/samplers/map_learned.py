@@ -65,6 +65,11 @@ class MapLearnedSampler(Sampler):
             self._features[domain] = feats
         return feats
 
+    def warm_up(self, domain) -> None:
+        """``Planner.warm_up``'s hook: the per-map part now (the node: at map ingest), not in the first query."""
+        if getattr(domain, "name", "") == "occupancy":
+            self.features(domain)
+
     def density(self, problem: Problem) -> tuple[MapFeatures, np.ndarray]:
         """(the map's features, the query's probability of each candidate block)."""
         f = self.features(problem.domain)

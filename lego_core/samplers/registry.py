@@ -7,8 +7,8 @@ A new sampler is one ``register(SamplerEntry(...))`` call.
     it cannot be built (the benchmark: a run with a missing model must fail);
   * ``choose_sampler(...)``: the same, but a learned sampler that cannot be used (model file
     missing, trained for another map or domain, a map outside the map model's range, torch broken)
-    becomes Halton sampling, with the
-    reason in ``SamplerChoice.fallback_note`` and ``FALLBACK_LABEL`` as its label (the CLI, the node);
+    becomes Halton sampling, with the reason in ``SamplerChoice.fallback_note`` and
+    ``FALLBACK_LABEL`` as its label (the CLI, the node);
   * ``sampler_share(sampler, learned_ratio)``: the mixing rule, the fraction of the roadmap a
     sampler draws (a learned one ``learned_ratio``, the world's Halton vertices the rest; a classic
     one all of it, as in the paper's comparison).
@@ -189,10 +189,14 @@ def _learned(name: str) -> SamplerBuilder:
     def build(domain, model_path, options):
         if model_path is None or domain is None:
             raise ValueError(f"sampler {name!r} is learned: it needs a model file and the domain it plans in")
-        from lego_core.model.checkpoint import checkpoint_format  # torch only when a model is used
+        from lego_core.model.checkpoint import CheckpointError, checkpoint_format  # torch only when a model is used
         from lego_core.model.map_checkpoint import FORMAT as MAP_MODEL_FORMAT
 
-        if checkpoint_format(model_path) == MAP_MODEL_FORMAT:  # the map-agnostic model (any map in its range)
+        try:
+            fmt = checkpoint_format(model_path)
+        except CheckpointError:
+            fmt = None  # not readable: the CVAE loader below says what is wrong with the file
+        if fmt == MAP_MODEL_FORMAT:  # the map-agnostic model (any map in its range)
             from lego_core.samplers.map_learned import load_map_sampler
 
             return load_map_sampler(model_path, domain, name=name, min_spacing=options.min_spacing,

@@ -107,7 +107,8 @@ def test_goal_topic_yields_plan(ros):
     assert h.session.spin_until(lambda: len(h.results) > n_results, 20.0), "no plan_result"
     res = h.results[-1]
     assert res.error_code == 0, res.error_msg
-    assert res.stats.sampler == "halton(fallback)" and res.stats.num_nodes > 0
+    # the default model (models/lego_maps.pt, map-agnostic) serves the test map: 0.05 m cells, radius 0.2 m
+    assert res.stats.sampler == "lego" and res.stats.num_learned_nodes > 0 and res.stats.num_nodes > 0
     assert h.session.spin_until(lambda: h.plans and len(h.plans[-1].poses) and
                                 np.allclose([h.plans[-1].poses[-1].pose.position.x,
                                              h.plans[-1].poses[-1].pose.position.y], RIGHT_HIGH), 10.0)
@@ -149,7 +150,7 @@ def test_services_return_valid_paths(ros):
         pts = check_path_msg(resp.path, h.checkers["A"], start, goal, goal_yaw=yaw)
         length = float(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum())
         assert resp.stats.path_cost == pytest.approx(length, rel=1e-6)
-        assert resp.stats.sampler == "halton(fallback)"
+        assert resp.stats.sampler == "lego"
         assert resp.stats.num_nodes >= resp.stats.num_halton_nodes > 0 and resp.stats.num_edges > 0
         assert resp.planning_time.sec < 3
 
@@ -189,7 +190,7 @@ def test_roadmap_markers(ros):
     assert by_ns["halton"].type in (Marker.POINTS, Marker.SPHERE_LIST) and len(by_ns["halton"].points) > 10
     assert by_ns["edges"].type == Marker.LINE_LIST and len(by_ns["edges"].points) % 2 == 0
     assert by_ns["path"].type == Marker.LINE_STRIP
-    assert "learned" not in by_ns  # Halton fallback: no learned nodes
+    assert len(by_ns["learned"].points) > 10  # the default map model's nodes
     assert all(m.header.frame_id == "map" for m in markers)
 
 

@@ -1,6 +1,6 @@
 """Which map a query plans on: never an older one than the newest the node had received.
 
-The real node as a subprocess (config/planner.yaml, Halton fallback on the test maps). Maps A and
+The real node as a subprocess (config/planner.yaml: the map model's nodes on the test maps). Maps A and
 B differ in the door of the middle wall: the centre of door B is wall in A and free in B, so a
 query to it tells the map apart. Every map is published with its own header stamp, and PlanStats
 must name the map (seq, stamp) the query used.

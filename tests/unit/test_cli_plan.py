@@ -34,14 +34,25 @@ def test_learned_sampler_is_the_default_and_falls_back_with_a_reason(tmp_path):
     assert out["sampler"] == "lego" and "sampler: lego" in p.stdout
     assert p.returncode == (0 if out["success"] else 1)
     assert out["stats"]["num_learned_nodes"] == 150 and out["stats"]["sampler"] == "lego"
-    # the depot model on another map: refused, Halton plans, and stderr says why
+    # the map model (the default on maps) on a map it never saw, for a robot in its range: used
     p = run("--map", ROOT / "maps" / "tb3_sandbox.yaml", "--start", -1.5, -0.5, "--goal", 1.5, 0.5,
-            "--json", tmp_path / "b.json")
+            "--robot-radius", 0.2, "--json", tmp_path / "m.json")
+    out = json.loads((tmp_path / "m.json").read_text())
+    assert out["sampler"] == "lego" and out["stats"]["num_learned_nodes"] == 150, p.stderr
+    # ... for lego-plan's default robot radius 0: out of the model's range, Halton plans, stderr says why
+    p = run("--map", ROOT / "maps" / "tb3_sandbox.yaml", "--start", -1.5, -0.5, "--goal", 1.5, 0.5,
+            "--json", tmp_path / "r.json")
+    assert json.loads((tmp_path / "r.json").read_text())["sampler"] == "halton(fallback)"
+    assert "robot radius 0 m is outside" in p.stderr and "falling back to Halton" in p.stderr
+    # the depot model (a CVAE of one map) on another map: refused, Halton plans, and stderr says why
+    p = run("--map", ROOT / "maps" / "tb3_sandbox.yaml", "--start", -1.5, -0.5, "--goal", 1.5, 0.5,
+            "--model", ROOT / "models" / "lego_depot.pt", "--json", tmp_path / "b.json")
     out = json.loads((tmp_path / "b.json").read_text())
     assert out["sampler"] == "halton(fallback)"
     assert "trained on another map" in p.stderr and "falling back to Halton" in p.stderr
     # the depot model on the depot map inflated for another robot: used, with a note
-    p = run("--map", ROOT / "maps" / "depot.yaml", "--start", 2, 2, "--goal", 25, 12, "--json", tmp_path / "c.json")
+    p = run("--map", ROOT / "maps" / "depot.yaml", "--start", 2, 2, "--goal", 25, 12, "--json", tmp_path / "c.json",
+            "--model", ROOT / "models" / "lego_depot.pt")
     assert json.loads((tmp_path / "c.json").read_text())["sampler"] == "lego"
     assert "trained with robot radius 0.2 m, this map is inflated by 0 m" in p.stderr
     # a model file that is not there
