@@ -161,3 +161,22 @@ def test_shipped_map_model_serves_both_nav2_maps():
         res = choice.sampler.sample(Problem(d, d.grid.cell_centers(*free[10]), d.grid.cell_centers(*free[-10])), 100,
                                     np.random.default_rng(0))
         assert len(res.states) == 100 and d.is_valid(res.states).all()
+
+
+def test_lego_train_maps_fine_tunes_from_init_and_records_provenance(trained, tmp_path):
+    import json
+
+    from lego_core.cli.train import main
+
+    init, _ = trained
+    yaml_path = mg.write_map_files(mg.room_grid(80, rooms=4, wall=2, door=12, seed=3, resolution=0.05), tmp_path / "b")
+    out = tmp_path / "b_tuned.pt"
+    assert main(["--maps", str(yaml_path), "--robot-radius", "0.35", "--problems", "3", "--workers", "1",
+                 "--epochs", "2", "--init", str(init), "--out", str(out), "--no-progress"]) == 0
+    model = load_map_model(out)
+    assert model.dataset["init"]["path"] == str(init) and model.dataset["domain"] == "map"
+    assert Path(model.dataset["path"]).is_file() and model.dataset["problems"] == 3
+    assert model.range["robot_radius"] == [0.1, 0.35] and model.range["resolution"] == [0.04, 0.06]  # widened
+    log = json.loads(out.with_suffix(".log.json").read_text())
+    assert np.isfinite(log["training"]["init_val_loss"]) and log["training"]["epochs_run"] >= 1
+    assert main(["--maps", str(yaml_path), "--dataset", "x.npz", "--out", str(out)]) == 2  # one source only
