@@ -113,23 +113,34 @@ def rasterize(domain, cell_radii: float) -> MapRaster:
 
 
 def query_features(raster: MapRaster, start, goal, centres: np.ndarray | None = None) -> np.ndarray:
-    """float32 (len(QUERY_FEATURES), n) start/goal features of the candidate blocks (or ``centres``).
+    """float32 (len(QUERY_FEATURES), n) start/goal features of the candidate blocks (or of blocks
+    with ``centres``: world coordinates divided by the robot radius, as ``scaled_centres`` gives).
 
     Distances in robot radii: ds, dg from the block centre to start and goal, D between them, the
     detour e = ds + dg - D of passing through the block (0 on the segment, growing off it). The
     model's logit of a block is a linear form in these, with coefficients the network computed
     for that block from the map alone (``map_fcn``): so a query costs a few array operations."""
-    c = raster.block_centres() if centres is None else centres
+    c = scaled_centres(raster) if centres is None else centres
     r = raster.robot_radius
-    s, g = np.asarray(start, float) / r, np.asarray(goal, float) / r
-    c = c / r
+    s, g = (np.asarray(start, np.float64) / r).astype(np.float32), (np.asarray(goal, np.float64) / r).astype(np.float32)
     ds = np.hypot(c[:, 0] - s[0], c[:, 1] - s[1])
     dg = np.hypot(c[:, 0] - g[0], c[:, 1] - g[1])
-    d = float(np.hypot(*(g - s)))
-    e = np.log1p(np.maximum(ds + dg - d, 0.0))
+    d = np.float32(np.hypot(*(g - s)))
+    e = np.log1p(np.maximum(ds + dg - d, np.float32(0)))
     ls, lg = np.log1p(ds), np.log1p(dg)
-    near = np.log1p(np.minimum(ds, dg))
-    return np.stack([np.ones_like(e), e, e * e / 4.0, ls + lg, np.abs(ls - lg), near]).astype(np.float32)
+    out = np.empty((len(QUERY_FEATURES), len(c)), np.float32)
+    out[0] = 1.0
+    out[1] = e
+    np.multiply(e, e * np.float32(0.25), out=out[2])
+    np.add(ls, lg, out=out[3])
+    np.abs(ls - lg, out=out[4])
+    np.minimum(ls, lg, out=out[5])  # = log1p(min(ds, dg))
+    return out
+
+
+def scaled_centres(raster: MapRaster) -> np.ndarray:
+    """float32 (n_c, 2) candidate block centres in robot radii (``query_features``' ``centres``)."""
+    return (raster.block_centres() / raster.robot_radius).astype(np.float32)
 
 
 #: what ``query_features`` returns, row by row

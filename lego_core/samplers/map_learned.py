@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lego_core.model.checkpoint import CheckpointError
-from lego_core.model.map_raster import MapRaster, query_features, rasterize
+from lego_core.model.map_raster import MapRaster, query_features, rasterize, scaled_centres
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.thinning import thin_to
@@ -33,7 +33,7 @@ class MapFeatures:
     """What the sampler keeps per map: the raster, the candidate blocks' centres and coefficients."""
 
     raster: MapRaster
-    centres: np.ndarray  # (n_c, 2) world coordinates
+    centres: np.ndarray  # float32 (n_c, 2): candidate block centres in robot radii
     coef: np.ndarray  # float32 (len(QUERY_FEATURES), n_c)
 
 
@@ -109,7 +109,7 @@ def compute_features(model, domain) -> MapFeatures:
     with torch.inference_mode():
         coef = model.network(torch.from_numpy(raster.inputs)[None])[0].flatten(1)
         coef = coef[:, torch.from_numpy(raster.candidates)].numpy().astype(np.float32)
-    return MapFeatures(raster, raster.block_centres(), np.ascontiguousarray(coef))
+    return MapFeatures(raster, scaled_centres(raster), np.ascontiguousarray(coef))
 
 
 def load_map_sampler(model_path, domain, name: str = "lego", min_spacing: float = 0.0,
