@@ -45,12 +45,13 @@ if [ "$what" = all ] || [ "$what" = depot ]; then
 fi
 
 if [ "$what" = all ] || [ "$what" = maps ]; then
-  # The map-agnostic model (lego_core/model/map_fcn.py): LEGO targets on 320 generated maps (all six
+  # The map-agnostic model (lego_core/model/map_fcn.py): LEGO targets on 252 generated maps (all six
   # families of lego_core/data/map_families.py, robot radii 0.1-0.4 m, resolutions 0.025-0.1 m, half
   # with unknown borders; master seed 0 -- scripts/bench_map_model.py tests on seed 1 and on the two
   # Nav2 maps, which are never training maps), 4 problems each; then the FCN (lego-train picks the map
-  # model for a genmap dataset). About 25 min for the data and 10 min of training on 2 idle cores.
-  $BIN/lego-dataset --domain genmap --worlds 320 --problems 4 --problems-per-task 4 --scheme lego \
+  # model for a genmap dataset). 33 min for the data (2 workers, load average ~11 from other jobs),
+  # a few minutes of training on one core.
+  $BIN/lego-dataset --domain genmap --worlds 252 --problems 4 --problems-per-task 4 --scheme lego \
     --workers "$WORKERS" --seed 0 --out data/lego_genmap.npz
-  $BIN/lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt --seed 0 --threads 1
+  $BIN/lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt --seed 0 --threads 1 --epochs 25 --patience 5
 fi
