@@ -108,7 +108,8 @@ def main_map(args, ds) -> int:
                   "init": {"path": str(args.init), "sha256": sha256_of(args.init), "dataset": init.dataset}
                   if init is not None else None}
     training = {"best_epoch": result.best_epoch, "best_val_loss": result.best_val_loss,
-                "val_uniform_loss": result.val_uniform_loss, "init_val_loss": init_val,
+                "val_uniform_loss": result.val_uniform_loss,
+                "init_val_loss": init_val if np.isfinite(init_val) else None,
                 "epochs_run": len(result.history) - 1, "stopped_early": result.stopped_early,
                 "time_s": result.time_s, "data_time_s": t_data, "threads": threads,
                 "train_problems": sum(len(w.problems) for w in train), "val_problems": sum(len(w.problems) for w in val)}

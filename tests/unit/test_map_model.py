@@ -178,5 +178,6 @@ def test_lego_train_maps_fine_tunes_from_init_and_records_provenance(trained, tm
     assert Path(model.dataset["path"]).is_file() and model.dataset["problems"] == 3
     assert model.range["robot_radius"] == [0.1, 0.35] and model.range["resolution"] == [0.04, 0.06]  # widened
     log = json.loads(out.with_suffix(".log.json").read_text())
-    assert np.isfinite(log["training"]["init_val_loss"]) and log["training"]["epochs_run"] >= 1
+    assert log["training"]["init_val_loss"] is not None and np.isfinite(log["training"]["init_val_loss"])
+    assert log["training"]["epochs_run"] >= 1
     assert main(["--maps", str(yaml_path), "--dataset", "x.npz", "--out", str(out)]) == 2  # one source only
