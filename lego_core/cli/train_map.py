@@ -112,7 +112,8 @@ def main_map(args, ds) -> int:
                 "init_val_loss": init_val if np.isfinite(init_val) else None,
                 "epochs_run": len(result.history) - 1, "stopped_early": result.stopped_early,
                 "time_s": result.time_s, "data_time_s": t_data, "threads": threads,
-                "train_problems": sum(len(w.problems) for w in train), "val_problems": sum(len(w.problems) for w in val)}
+                "train_problems": sum(len(w.problems) for w in train),
+                "val_problems": sum(len(w.problems) for w in val)}
     save_map_model(args.out, result.network, model_range=rng, dataset=provenance, training=training)
     log = {"model": str(args.out), "model_config": config.to_dict(), "range": rng, "dataset": provenance,
            "training": training, "history": result.history}

@@ -26,8 +26,10 @@ from lego_core.model.map_fcn import MapFCN, MapFCNConfig
 from lego_core.model.map_raster import CHANNELS, QUERY_FEATURES, block_size
 
 FORMAT = "lego-mapfcn/1"
-#: the per-map convolution's limit: 4M blocks take ~2 s and ~1 GB (a 100 m x 100 m map at r = 0.1)
-MAX_BLOCKS = 4_000_000
+#: the per-map convolution's limit (its time and memory: at load ~8 on this project's 2-core machine,
+#: 250k blocks took 1.0 s and ~400 MB, 1M blocks 4.6 s and ~800 MB); 250k blocks: 50 m x 50 m at a
+#: robot radius of 0.2 m, 100 m x 100 m at 0.4 m. Larger maps get Halton sampling, with the reason.
+MAX_BLOCKS = 250_000
 FRAME = {"origin_yaw": 0.0, "translation": "any", "axes": "map cells, row 0 at the origin (nav_msgs)"}
 _REQUIRED = ("format", "state_dict", "model_config", "channels", "query_features", "range")
 

@@ -79,6 +79,8 @@ class MapLearnedSampler(Sampler):
         return f, p / p.sum()
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
+        if len(self.features(problem.domain).raster.candidates) == 0:  # no free cell: nothing to draw
+            return np.zeros((0, 2)), 0
         f, p = self.density(problem)
         cdf = np.cumsum(p)
 

@@ -124,7 +124,7 @@ def test_yaml_parameters_take_effect(node):
     assert values == {"sampler": "uniform", "num_samples": 300, "robot_radius": 0.35, "tolerance": 0.0,
                       "planning_timeout": 3.0, "connection_radius": 1.5, "path_resolution": 0.1,
                       "shortcut": False, "publish_roadmap": False, "seed": 7, "occupied_threshold": 65,
-                      "model_path": "models/lego_depot.pt", "learned_ratio": 0.3, "anytime": True,
+                      "model_path": "models/lego_maps.pt", "learned_ratio": 0.3, "anytime": True,
                       "frame_id": "map"}
     assert "parameter occupied_threshold" in read_log(h.log)
     checker = Checker(make_test_map("A"), RES, ORIGIN, 0.35)

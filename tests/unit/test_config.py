@@ -12,7 +12,9 @@ from packaging.requirements import Requirement
 from lego_core.bench.experiments import BenchConfig
 from lego_core.data.generate import DatasetConfig
 from lego_core.extraction import ExtractionConfig
-from lego_core.model.checkpoint import CheckpointError, load_checkpoint
+from lego_core.model.checkpoint import CheckpointError, checkpoint_format, load_checkpoint
+from lego_core.model.map_checkpoint import FORMAT as MAP_MODEL_FORMAT
+from lego_core.model.map_checkpoint import load_map_model
 from lego_core.model.cvae import CVAEConfig
 from lego_core.planner import PlannerConfig
 from lego_core.samplers.registry import SamplerOptions
@@ -105,8 +107,11 @@ def test_cvae_config_is_strict_and_every_shipped_model_loads(tmp_path):
         CVAEConfig.from_dict({"latent_dim": 3, "dropout": 0.1})
     models = sorted(glob.glob(str(ROOT / "models" / "*.pt")))
     assert len(models) >= 5
-    for path in models:
-        assert load_checkpoint(path).config.latent_dim >= 1
+    for path in models:  # a CVAE, or the map model (its own format)
+        if checkpoint_format(path) == MAP_MODEL_FORMAT:
+            assert load_map_model(path).config.channels >= 1
+        else:
+            assert load_checkpoint(path).config.latent_dim >= 1
     # the depot model predates augment / condition_encoder: defaults fill them
     assert load_checkpoint(ROOT / "models" / "lego_depot.pt").config.condition_encoder == "flat"
     payload = torch.load(ROOT / "models" / "lego_2d.pt", weights_only=True)

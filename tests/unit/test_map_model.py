@@ -9,13 +9,13 @@ from lego_core.data.map_families import DEFAULT_RANGES, FAMILIES, generated_worl
 from lego_core.domains import map_generators as mg
 from lego_core.model.checkpoint import CheckpointError, checkpoint_format
 from lego_core.model.map_checkpoint import FORMAT, load_map_model, model_range, save_map_model, widen_range
-from lego_core.model.map_fcn import MapFCN, MapFCNConfig
+from lego_core.model.map_fcn import MapFCNConfig
 from lego_core.model.map_raster import CHANNELS, QUERY_FEATURES, rasterize
 from lego_core.model.map_train import (MapProblem, evaluate, target_distribution, train_map_model,
                                        world_material)
 from lego_core.problem import Problem
 from lego_core.samplers.map_learned import MapLearnedSampler
-from lego_core.samplers.registry import FALLBACK_LABEL, choose_sampler
+from lego_core.samplers.registry import FALLBACK_LABEL, SamplerOptions, choose_sampler
 
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG = MapFCNConfig(channels=6, dilations=(1, 2), epochs=4, patience=4, learning_rate=5e-3)
@@ -122,8 +122,8 @@ def test_samples_on_a_map_size_it_never_saw(trained):
     assert np.array_equal(a.states, b.states)  # a function of the generator
     _, p = choice.sampler.density(problem)
     assert np.isclose(p.sum(), 1.0) and p.max() > 2 * p.min()  # a density, not uniform
-    spread = choose_sampler("lego", d, path, options=__import__("lego_core.samplers.registry", fromlist=["x"])
-                            .SamplerOptions(min_spacing=0.3)).sampler.sample(problem, 50, np.random.default_rng(1))
+    spaced = choose_sampler("lego", d, path, options=SamplerOptions(min_spacing=0.3)).sampler
+    spread = spaced.sample(problem, 50, np.random.default_rng(1))
     assert len(spread.states) == 50 and d.is_valid(spread.states).all()
 
 
@@ -181,3 +181,11 @@ def test_lego_train_maps_fine_tunes_from_init_and_records_provenance(trained, tm
     assert log["training"]["init_val_loss"] is not None and np.isfinite(log["training"]["init_val_loss"])
     assert log["training"]["epochs_run"] >= 1
     assert main(["--maps", str(yaml_path), "--dataset", "x.npz", "--out", str(out)]) == 2  # one source only
+
+
+def test_a_map_without_free_cells_gives_no_nodes(trained):
+    path, _ = trained
+    d = mg.GeneratedMap(np.full((20, 30), 100, np.int8), 0.05).domain(robot_radius=0.2)
+    sampler = choose_sampler("lego", d, path).sampler
+    res = sampler.sample(Problem(d, np.array([0.2, 0.2]), np.array([1.2, 0.8])), 10, np.random.default_rng(0))
+    assert res.states.shape == (0, 2)
