@@ -153,7 +153,7 @@ def main(argv=None) -> int:
     print("\n".join(lines))
     if s.sampler == "halton(fallback)":
         print("NOTE: no usable learned model, so the node sampled Halton nodes instead (the reason is in its log"
-              " below); the depot model models/lego_depot.pt is made by scripts/make_models.sh depot.")
+              " below); the map model models/lego_maps.pt is made by scripts/make_models.sh maps.")
     print(f"wrote {png}")
     summary = {"result": code, "error_msg": resp.error_msg, "start": list(args.start), "goal": list(args.goal),
                "path": path.tolist(), "valid": valid, "planning_time_ms": planning_ms,
