@@ -57,5 +57,11 @@ class Sampler(ABC):
         n_s = int(round(share * num_samples))
         return n_s, num_samples - n_s
 
+    def set_decoder_precision(self, precision: str) -> str:
+        """Run a neural decoder in ``precision`` if this sampler has one (the CVAE sampler does);
+        returns the precision in use. Samplers without one (classic ones, the map model, whose
+        per-query work is numpy) compute in float32/float64 and return "float32"."""
+        return "float32"
+
     def describe(self) -> dict:
         return {"name": self.name}

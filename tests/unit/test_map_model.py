@@ -161,6 +161,8 @@ def test_shipped_map_model_serves_both_nav2_maps():
         res = choice.sampler.sample(Problem(d, d.grid.cell_centers(*free[10]), d.grid.cell_centers(*free[-10])), 100,
                                     np.random.default_rng(0))
         assert len(res.states) == 100 and d.is_valid(res.states).all()
+        # the maps benchmark asks every learned sampler for a cheaper decoder; this one has none
+        assert choice.sampler.set_decoder_precision("bfloat16") == "float32"
 
 
 def test_lego_train_maps_fine_tunes_from_init_and_records_provenance(trained, tmp_path):
