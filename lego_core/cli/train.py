@@ -15,7 +15,8 @@ import json
 import sys
 from pathlib import Path
 
-from lego_core.model.checkpoint import feature_spec, save_checkpoint
+from lego_core.domains.registry import domain_entry
+from lego_core.model.checkpoint import save_checkpoint
 from lego_core.model.cvae import CVAEConfig
 from lego_core.model.train import DEVICES, resolve_device, train_cvae
 
@@ -98,7 +99,14 @@ def main(argv=None) -> int:
         print("lego-train: --augment d4 is for the generated 2D worlds (a map's mirror image is another map)",
               file=sys.stderr)
         return 2
+    condition_spec = domain_entry(ds.meta.get("domain", "2d")).condition_spec
     grid = int(round((ds.condition_dim - 2 * ds.dim) ** 0.5))
+    if condition_spec(grid, ds.dim)["grid"] == 0:  # the domain's condition has no occupancy grid
+        grid = 0
+        if args.condition_grid is not None:
+            print(f"lego-train: --condition-grid: the {ds.meta.get('domain')} condition has no occupancy grid",
+                  file=sys.stderr)
+            return 2
     y = ds.y
     if args.condition_grid is not None and args.condition_grid != grid:
         if not 2 <= args.condition_grid <= 256:
@@ -126,7 +134,7 @@ def main(argv=None) -> int:
           f"{len(val_rows)} held out (split by {by}) on {device.type}")
     result = train_cvae(ds.X, y, train_rows, val_rows, config, progress=not args.no_progress, threads=args.threads,
                         device=device.type)
-    spec = feature_spec(grid=grid, x_dim=ds.dim)
+    spec = condition_spec(grid, ds.dim)
     provenance = {"path": str(args.dataset), "sha256": sha256_of(args.dataset), "scheme": ds.scheme,
                   "rows": ds.num_rows, "problems": ds.num_problems, "worlds": ds.num_worlds,
                   "config": ds.meta.get("config", {}), "lego_core_version": ds.meta.get("lego_core_version"),

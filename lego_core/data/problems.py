@@ -21,8 +21,8 @@ graph connects -- is then the unit square's, however much of the map's bounds is
 occupied (tb3_sandbox's bounds are 19 x 19 m of which ~7 % is free: r = 0.1 * sqrt(26 m^2) ~ 0.5 m
 rather than 1.9 m over 110 nodes). Node counts are configuration (a large building may want more).
 
-Problems (``sample_problem``): start and goal uniform in the bounds, both valid (free in the
-inflated map), the straight segment between them in collision, and joined by the dense graph
+Problems (``sample_problem``): start and goal drawn by ``Domain.problem_pairs`` (uniform in the
+bounds; the manipulator: on the two sides of its obstacle), both valid (free in the inflated map), the straight segment between them in collision, and joined by the dense graph
 (start and goal connect to it by the r-disc rule). Problem j of world i draws from its own
 generator, SeedSequence(S, i, j), so a problem does not depend on how the problems of a world are
 split between worker processes.
@@ -200,7 +200,8 @@ def sample_problem(wg: WorldGraphs, rng: np.random.Generator, max_attempts: int 
                    batch: int = 256) -> tuple[Problem | None, int]:
     """(problem, attempts): start/goal free, straight segment blocked, dense graph connects them.
 
-    Candidate pairs are drawn ``batch`` at a time (vectorized checks), uniformly in the bounds;
+    Candidate pairs are drawn ``batch`` at a time (vectorized checks) by ``Domain.problem_pairs``
+    (uniformly in the bounds, unless the domain shapes its problems);
     the first pair, in draw order, that passes all tests is the problem (so the result depends on
     the generator only). ``attempts`` counts the pairs drawn; after ``max_attempts`` pairs the
     problem is given up: (None, attempts).
@@ -209,7 +210,7 @@ def sample_problem(wg: WorldGraphs, rng: np.random.Generator, max_attempts: int 
     drawn = 0
     while drawn < max_attempts:
         k = min(batch, max_attempts - drawn)
-        pairs = d.lower + rng.random((k, 2, d.dim)) * d.extent
+        pairs = d.problem_pairs(rng, k)
         ok = d.is_valid(pairs.reshape(-1, d.dim)).reshape(k, 2).all(axis=1)
         idx = np.flatnonzero(ok)
         if len(idx):

@@ -19,6 +19,13 @@ from lego_core.geometry.grid import BlockedGrid
 CONDITION_GRID = 10
 
 
+def occupancy_condition_spec(grid: int = CONDITION_GRID, x_dim: int = 2) -> dict:
+    """The feature spec (recorded in a model checkpoint) of ``Domain.condition``'s default layout."""
+    return {"x": f"target node, domain-normalized coordinates [0,1]^{x_dim}",
+            "y": f"normalized start ({x_dim}), normalized goal ({x_dim}), {grid}x{grid} blocked-fraction occupancy",
+            "x_dim": x_dim, "y_dim": 2 * x_dim + grid * grid, "grid": grid}
+
+
 class Domain(ABC):
     """One world for one robot."""
 
@@ -92,6 +99,13 @@ class Domain(ABC):
         state = np.asarray(state, dtype=float)
         return state.copy() if self.is_valid(state[None])[0] else None
 
+    def problem_pairs(self, rng: np.random.Generator, k: int) -> np.ndarray:
+        """(k, 2, d) candidate (start, goal) pairs for a planning problem, drawn from ``rng``
+        (``data.problems.sample_problem`` keeps the first pair that is valid, blocked and
+        connected): uniform in the bounds. Domains whose problems have a shape (the manipulator:
+        the two sides of an obstacle) draw their own."""
+        return self.lower + rng.random((k, 2, self.dim)) * self.extent
+
     def same_component(self, a: np.ndarray, b: np.ndarray) -> bool | None:
         """Whether valid states a and b lie in one connected component of free space; None if unknown."""
         return None
@@ -136,6 +150,11 @@ class Domain(ABC):
         """
         return np.concatenate([self.normalize(start).ravel(), self.normalize(goal).ravel(),
                                self.occupancy(int(grid)).ravel()]).astype(np.float32)
+
+    def condition_spec(self, grid: int = CONDITION_GRID) -> dict:
+        """The layout of ``condition(..., grid=grid)`` as a checkpoint records it (x_dim, y_dim,
+        grid, descriptions); a model is usable on a domain whose spec matches its own."""
+        return occupancy_condition_spec(int(grid), self.dim)
 
     # -- rasterization and drawing (2D) ----------------------------------------------------------
     def raster(self) -> BlockedGrid:

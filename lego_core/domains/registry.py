@@ -21,7 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Callable
 
-from lego_core.domains.base import Domain
+from lego_core.domains.base import Domain, occupancy_condition_spec
 
 
 @dataclass(frozen=True)
@@ -36,6 +36,9 @@ class DomainEntry:
     bench_defaults: dict = field(default_factory=dict)
     count_free_nodes: bool = False
     summary: str = ""
+    #: (grid, x_dim) -> the feature spec of the domain's condition (``Domain.condition_spec``), for
+    #: the trainer, which has a dataset but no world: the occupancy layout unless the domain has its own
+    condition_spec: Callable[[int, int], dict] = occupancy_condition_spec
 
 
 _REGISTRY: dict[str, DomainEntry] = {}
@@ -126,3 +129,39 @@ register(_chain_entry("arm3", 0.7, 4000, "3-link planar arm, fixed base, a ring 
 register(_chain_entry("arm7", 2.35, 2000, "7-link planar arm, fixed base, random boxes (7D torus)"))
 register(_chain_entry("snake5", 0.8, 2000, "3-link snake, free base (x, y, heading, 2 joints), walls with gaps"))
 register(_chain_entry("snake9", 1.8, 2000, "7-link snake, free base (x, y, heading, 6 joints), walls with gaps"))
+
+
+#: The benchmark's samplers on the manipulator: the classic ones defined in its C-space (rbb's
+#: bridge test needs ~3 checks per candidate and finds few bridges in a mostly free 7D space;
+#: maprm and wis need a 2D raster), then the learned ones.
+MANIP_SAMPLERS = ("halton", "uniform", "gaussian", "sp", "lego", "bottleneck", "diverse")
+
+
+def _manip_entry(name: str, radius: float, dense_nodes: int, summary: str) -> DomainEntry:
+    """A manipulator domain (``domains.manip``). ``radius``: its r-disc radius in C-space units
+    (radians; the grip in metres), for the dense, the extraction and the benchmark graphs alike."""
+    import numpy as np
+
+    from lego_core.domains.manip import PRESETS, condition_spec
+    from lego_core.domains.manip_robot import parse_chain, robot_urdf
+
+    preset = PRESETS[name]
+    chain = parse_chain(robot_urdf(preset.stick))
+    scale = float(np.prod(chain.upper - chain.lower)) ** (1.0 / chain.dof)
+
+    def build(spec) -> Domain:
+        from lego_core.domains.manip import ManipWorldConfig, generate_manip_world
+
+        return generate_manip_world(ManipWorldConfig(**_tuples(spec.world_config)), seed=spec.seed, name=name)
+
+    unit_radius = radius / scale
+    return DomainEntry(name, build, world_config=lambda family, gap: preset.to_dict(),
+                       dataset_defaults={"radius": unit_radius, "dense_nodes": dense_nodes},
+                       bench_defaults={"radius": radius, "dense_radius": unit_radius, "dense_nodes": dense_nodes,
+                                       "learned_spacing": 0.0, "samplers": MANIP_SAMPLERS},
+                       condition_spec=lambda grid, x_dim: condition_spec(x_dim), summary=summary)
+
+
+# Radii and dense sizes: docs/measurements.md, "Manipulator domains (manip7, manip8)".
+register(_manip_entry("manip7", 2.35, 1000, "KUKA iiwa (pybullet) holding a welded stick over a table with a wall on it (7D)"))
+register(_manip_entry("manip8", 2.35, 1000, "the same arm, plus where along the stick it is held (8D)"))

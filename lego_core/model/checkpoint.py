@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from lego_core.domains.base import occupancy_condition_spec
 from lego_core.model.cvae import CVAE, CVAEConfig, Normalizer
 
 FORMAT = "lego-cvae/1"
@@ -28,9 +29,8 @@ class CheckpointError(RuntimeError):
 
 
 def feature_spec(grid: int = 10, x_dim: int = 2) -> dict:
-    return {"x": f"target node, domain-normalized coordinates [0,1]^{x_dim}",
-            "y": f"normalized start ({x_dim}), normalized goal ({x_dim}), {grid}x{grid} blocked-fraction occupancy",
-            "x_dim": x_dim, "y_dim": 2 * x_dim + grid * grid, "grid": grid}
+    """The spec of the occupancy-grid condition (``Domain.condition_spec`` gives any domain's)."""
+    return occupancy_condition_spec(grid, x_dim)
 
 
 def save_checkpoint(path: str | Path, model: CVAE, x_norm: Normalizer, y_norm: Normalizer, *, domain: str,

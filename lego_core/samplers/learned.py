@@ -28,7 +28,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from lego_core.model.checkpoint import CheckpointError, LoadedModel, feature_spec, load_checkpoint
+from lego_core.model.checkpoint import CheckpointError, LoadedModel, load_checkpoint
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.thinning import thin_to
@@ -251,7 +251,7 @@ def load_learned_sampler(model_path, domain, name: str | None = None,
     """
     loaded = load_checkpoint(model_path, shared=True)  # read-only use: one copy per unchanged file
     # the occupancy grid's side is the model's choice; the rest of the layout must fit the domain
-    loaded.check_compatible(domain_kind(domain), feature_spec(grid=int(loaded.spec.get("grid", 10)), x_dim=domain.dim))
+    loaded.check_compatible(domain_kind(domain), domain.condition_spec(grid=int(loaded.spec.get("grid", 10))))
     sampler = LearnedSampler(loaded, name=name, min_spacing=min_spacing, candidates=candidates)
     trained_radius = (loaded.dataset.get("config") or {}).get("robot_radius")
     here_radius = getattr(domain, "robot_radius", None)
