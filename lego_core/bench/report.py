@@ -13,6 +13,7 @@ PAPER_SUCCESS_500 = {  # the paper's Table II at 500 samples (LEGO, SP, Halton)
 PAPER_SUCCESS_500_CHAINS = {
     "arm3": {"lego": 0.74, "sp": 0.61, "halton": 0.39}, "arm7": {"lego": 0.71, "sp": 0.57, "halton": 0.29},
     "snake5": {"lego": 0.84, "sp": 0.77, "halton": 0.41}, "snake9": {"lego": 0.86, "sp": 0.82, "halton": 0.49},
+    "manip7": {"lego": 0.70, "sp": 0.58, "halton": 0.09}, "manip8": {"lego": 0.82, "sp": 0.81, "halton": 0.24},
 }
 
 
