@@ -43,7 +43,7 @@ _PAIR_BATCH = 4096
 class ManipWorldConfig:
     """The robot's stick and the table-and-obstacle field (recorded with every world). Lengths in metres."""
 
-    stick_length: float = 0.6
+    stick_length: float = 0.9
     stick_thickness: float = 0.03
     #: 0: the stick welded (7D); > 0: the grip coordinate's range +- this (8D)
     grip_range: float = 0.0
@@ -53,7 +53,7 @@ class ManipWorldConfig:
     table_yaw: tuple[float, float] = (-0.3, 0.3)  # of the table relative to facing the base
     table_height: tuple[float, float] = (0.25, 0.45)  # of its top
     #: the wall: half length (along the table's depth), half thickness, half height
-    obstacle_half: tuple[float, float, float] = (0.25, 0.03, 0.2)
+    obstacle_half: tuple[float, float, float] = (0.35, 0.03, 0.25)
     obstacle_offset: tuple[float, float] = (0.05, 0.1)  # largest |offset| from the table centre (depth, width)
     obstacle_yaw: tuple[float, float] = (-0.3, 0.3)  # relative to the table
     #: problem endpoints: the grip point's distance from the wall's mid-plane, and height above the table

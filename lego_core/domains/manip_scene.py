@@ -107,8 +107,9 @@ class Scene:
 
     # -- queries -----------------------------------------------------------------------------------
     def set_state(self, q) -> None:
-        self.pb.resetJointStatesMultiDof(self.robot, self.joint_indices, [[float(v)] for v in q],
-                                         physicsClientId=self.cid)
+        """Set the joints to q (a state, or its values as a list of 1-lists, which is what pybullet takes)."""
+        values = q if isinstance(q, list) else np.asarray(q, dtype=float).reshape(-1, 1).tolist()
+        self.pb.resetJointStatesMultiDof(self.robot, self.joint_indices, values, physicsClientId=self.cid)
 
     def in_collision(self, q) -> bool:
         """Whether the robot at q penetrates itself (parent-child pairs excluded), the floor, the table or the obstacle."""
@@ -125,7 +126,7 @@ class Scene:
         out = np.ones(len(states), dtype=bool)
         with self.lock:
             self.place(world_id, table_pose, obstacle_pose)
-            for i, q in enumerate(states):
+            for i, q in enumerate(states[:, :, None].tolist()):
                 out[i] = not self.in_collision(q)
         return out
 
@@ -133,7 +134,7 @@ class Scene:
         """Index of the first state in ``states`` (in the given order) that collides, or -1."""
         with self.lock:
             self.place(world_id, table_pose, obstacle_pose)
-            for i, q in enumerate(np.asarray(states, dtype=float)):
+            for i, q in enumerate(np.asarray(states, dtype=float)[:, :, None].tolist()):
                 if self.in_collision(q):
                     return i
         return -1

@@ -1,4 +1,5 @@
 """The manipulator domains (manip7, manip8): URDF, kinematics, collision, limits, problems, conditions, a plan."""
+import dataclasses
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 
@@ -6,7 +7,7 @@ import numpy as np
 import pytest
 
 from lego_core.data.problems import WorldSpec, problem_rng, sample_problem, world_graphs
-from lego_core.domains.manip import PRESETS, ManipDomain, _pose, bisection_order, generate_manip_world
+from lego_core.domains.manip import PRESETS, ManipDomain, ManipWorldConfig, _pose, bisection_order, generate_manip_world
 from lego_core.domains.manip_robot import FLANGE_OFFSET, HAND_LENGTH
 from lego_core.domains.registry import domain_entry
 from lego_core.planner import Planner, PlannerConfig
@@ -18,10 +19,12 @@ IIWA_OFFSETS = [0.1575, 0.2025, 0.2045, 0.2155, 0.1845, 0.2155, 0.081]
 #: its limits: +-170, 120, 170, 120, 170, 120, 175 degrees
 IIWA_LIMITS = np.radians([170, 120, 170, 120, 170, 120, 175])
 FAR = _pose(0.0, [0.0, 3.0, -10.0])  # table and obstacle out of reach: robot and floor only
+#: the hand-checked configurations below assume this stick (the presets' is calibrated, longer)
+STICK_06 = ManipWorldConfig(stick_length=0.6)
 
 
 def empty(name="manip7"):
-    return ManipDomain(PRESETS[name], FAR, FAR, name=name)
+    return ManipDomain(dataclasses.replace(STICK_06, grip_range=PRESETS[name].grip_range), FAR, FAR, name=name)
 
 
 @pytest.mark.parametrize("name", ["manip7", "manip8"])
@@ -74,7 +77,7 @@ def test_known_colliding_and_free_configurations():
     flat = np.zeros(7)
     flat[1] = np.pi / 2
     table = _pose(0.0, [0.8, 0.0, 0.45 - 0.5])  # the table box is 1 m tall: top at 0.45
-    world = ManipDomain(PRESETS["manip7"], table, FAR)
+    world = ManipDomain(STICK_06, table, FAR)
     assert not world.is_valid(flat[None])[0]
     assert "table" in {other for _, other, _ in world.contacts(flat)}
     assert world.is_valid(np.zeros((1, 7)))[0]
@@ -102,7 +105,7 @@ def test_every_sampler_respects_the_joint_limits(name):
 
 def test_edges():
     table = _pose(0.0, [0.8, 0.0, 0.45 - 0.5])  # in front of the robot (+x), top at 0.45
-    d = ManipDomain(PRESETS["manip7"], table, FAR)
+    d = ManipDomain(STICK_06, table, FAR)
     upright, turned = np.zeros(7), np.zeros(7)
     turned[0] = 1.0
     left = np.array([np.pi / 2, np.pi / 2, 0, 0, 0, 0, 0])  # flat along +y, beside the table
@@ -162,7 +165,7 @@ def test_worker_processes_get_their_own_client():
 
 
 def test_small_plan_end_to_end():
-    d = generate_manip_world(PRESETS["manip7"], seed=1000)
+    d = generate_manip_world(PRESETS["manip7"], seed=1002)
     wg = world_graphs(d, 300, 100, 2.6 / d.volume ** (1 / 7))
     problem, _ = sample_problem(wg, problem_rng(5, 0, 0), 3000)
     assert problem is not None and not d.edges_valid(problem.start[None], problem.goal[None])[0]
