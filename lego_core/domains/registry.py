@@ -163,5 +163,5 @@ def _manip_entry(name: str, radius: float, dense_nodes: int, summary: str) -> Do
 
 
 # Radii and dense sizes: docs/measurements.md, "Manipulator domains (manip7, manip8)".
-register(_manip_entry("manip7", 2.35, 1000, "KUKA iiwa (pybullet) holding a welded stick over a table with a wall on it (7D)"))
-register(_manip_entry("manip8", 2.35, 1000, "the same arm, plus where along the stick it is held (8D)"))
+register(_manip_entry("manip7", 2.05, 2000, "KUKA iiwa (pybullet) holding a welded stick over a table with a wall on it (7D)"))
+register(_manip_entry("manip8", 2.1, 2000, "the same arm, plus where along the stick it is held (8D)"))
