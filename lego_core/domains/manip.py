@@ -68,7 +68,10 @@ class ManipWorldConfig:
             object.__setattr__(self, name, tuple(float(v) for v in getattr(self, name)))
         if not self.workspace_step > 0:
             raise ValueError(f"workspace_step must be > 0, got {self.workspace_step}")
-        self.stick  # validates the stick
+        if not all(lo <= hi for lo, hi in (self.table_distance, self.table_azimuth, self.table_yaw, self.table_height,
+                                           self.obstacle_yaw, self.side_band, self.side_height)):
+            raise ValueError(f"every (low, high) range needs low <= high: {self}")
+        StickSpec(self.stick_length, self.stick_thickness, self.grip_range)  # raises for a bad stick
 
     @property
     def stick(self) -> StickSpec:

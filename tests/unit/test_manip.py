@@ -175,3 +175,12 @@ def test_small_plan_end_to_end():
     path = res.path
     assert np.allclose(path[0], problem.start) and np.allclose(path[-1], problem.goal)
     assert d.is_valid(path).all() and d.edges_valid(path[:-1], path[1:]).all()
+
+
+def test_bad_configurations_are_refused():
+    with pytest.raises(ValueError, match="low <= high"):
+        ManipWorldConfig(side_band=(0.3, 0.1))
+    with pytest.raises(ValueError, match="grip_range"):
+        ManipWorldConfig(grip_range=0.5)  # beyond the stick's half length
+    with pytest.raises(ValueError, match="workspace_step"):
+        ManipWorldConfig(workspace_step=0.0)
