@@ -6,7 +6,7 @@ along the path (the paper's Fig. 1), rendered offscreen by pybullet's TinyRender
       [--sampler halton] [--model models/lego_manip7.pt] [--samples 500] [--views 2]
 
 World: seed ``--seed`` of the domain's recorded configuration; problem ``--problem`` drawn as the
-dataset's (a 500-node dense graph joins start and goal); the plan: ``--sampler`` (a learned one
+dataset's (a 500-point Halton graph with r = 2.6 joins start and goal); the plan: ``--sampler`` (a learned one
 needs ``--model``) with anytime densification within 10 s. Start pose orange, goal pose blue,
 ``--ghosts`` faint poses along the path, the grip point's trace as a chain of small spheres.
 Prints the path's length, states and joint-space cost.
@@ -26,6 +26,7 @@ from lego_core.domains.registry import domain_entry
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.samplers.registry import build_sampler
 
+PROBLEM_GRAPH_RADIUS = 2.6
 START_RGBA, GOAL_RGBA, GHOST_RGBA = (0.95, 0.55, 0.15, 1.0), (0.2, 0.45, 0.95, 1.0), (0.6, 0.6, 0.6, 0.35)
 
 
@@ -34,7 +35,8 @@ def plan(args):
     spec = WorldSpec(index=0, kind=args.domain, seed=args.seed, world_config=entry.world_config("walls", "small"))
     d = spec.build()
     radius = float(entry.bench_defaults["radius"])
-    wg = world_graphs(d, 500, 100, radius / d.volume ** (1 / d.dim))
+    # the problem's graph: 500 Halton points at a wider radius than the planner's (quick to build)
+    wg = world_graphs(d, 500, 100, PROBLEM_GRAPH_RADIUS / d.volume ** (1 / d.dim))
     problem, _ = sample_problem(wg, problem_rng(args.seed, 0, args.problem), 5000)
     if problem is None:
         raise SystemExit(f"no problem found in world {args.seed} (try another --seed or --problem)")
