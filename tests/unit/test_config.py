@@ -129,7 +129,7 @@ def test_declared_dependencies_are_ranges_the_lock_satisfies():
     for r in declared + [Requirement(x) for group in project["optional-dependencies"].values() for x in group]:
         assert "==" not in str(r.specifier), f"{r}: a range, not a pin"
         assert r.name.lower() in pins and r.specifier.contains(pins[r.name.lower()]), r
-    assert "pybullet" not in pins  # no domain imports it yet
+    assert "pybullet" in pins and "pybullet" in {r.name for r in declared}  # the manipulator domains import it
 
 
 @pytest.mark.ros
