@@ -22,8 +22,9 @@ occupied (tb3_sandbox's bounds are 19 x 19 m of which ~7 % is free: r = 0.1 * sq
 rather than 1.9 m over 110 nodes). Node counts are configuration (a large building may want more).
 
 Problems (``sample_problem``): start and goal drawn by ``Domain.problem_pairs`` (uniform in the
-bounds; the manipulator: on the two sides of its obstacle), both valid (free in the inflated map), the straight segment between them in collision, and joined by the dense graph
-(start and goal connect to it by the r-disc rule). Problem j of world i draws from its own
+bounds; the manipulator: on the two sides of its obstacle), both valid (free in the inflated
+map), the straight segment between them in collision, and joined by the dense graph (start and
+goal connect to it by the r-disc rule). Problem j of world i draws from its own
 generator, SeedSequence(S, i, j), so a problem does not depend on how the problems of a world are
 split between worker processes.
 """
