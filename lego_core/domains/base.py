@@ -65,18 +65,29 @@ class Domain(ABC):
         """
         a = np.asarray(a, dtype=float).reshape(-1, self.dim)
         b = np.asarray(b, dtype=float).reshape(-1, self.dim)
-        lengths = np.linalg.norm(b - a, axis=1)
+        lengths = self.distance(a, b)  # along the edge a-b: the short way round on a torus
         steps = np.maximum(np.ceil(lengths / resolution).astype(np.int64), 1)
         seg = np.repeat(np.arange(len(a)), steps + 1)
         offsets = np.cumsum(steps + 1) - (steps + 1)
         t = (np.arange(len(seg)) - np.repeat(offsets, steps + 1)) / np.repeat(steps, steps + 1)
-        pts = a[seg] + t[:, None] * (b - a)[seg]
+        pts = self.wrap(self.interpolate(a[seg], b[seg], t))
         bad = ~self.is_valid(pts)
         return np.bincount(seg[bad], minlength=len(a)) == 0
 
     def difference(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
         """The C-space displacement from a to b along the edge a-b (b - a; wrapped on a torus)."""
         return np.asarray(b, dtype=float) - np.asarray(a, dtype=float)
+
+    def distance(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """float[m]: the C-space metric, |difference(a, b)| (on a torus across the seam where shorter).
+        Searches (the A* heuristic), thinning and sampled edge checks measure with it."""
+        return np.linalg.norm(self.difference(a, b), axis=-1)
+
+    def wrap(self, states: np.ndarray) -> np.ndarray:
+        """States mapped into the canonical bounds (periodic coordinates wrapped; else unchanged)."""
+        if self.periodicity is None:
+            return np.asarray(states, dtype=float)
+        return self.periodicity.wrap(states)
 
     def interpolate(self, a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
         """States at fractions ``t`` along the edge a-b (a, b: (m, d); t: (m,) or scalar)."""

@@ -160,8 +160,8 @@ class ChainDomain(Domain):
         return self.periodicity.wrap(super().denormalize(unit))
 
     def edge_cost(self, a, b):
-        """C-space length with wrapped angles."""
-        return np.linalg.norm(self.difference(a, b), axis=-1)
+        """C-space length with wrapped angles (``distance``)."""
+        return self.distance(a, b)
 
     # -- validity --------------------------------------------------------------------------------
     def is_valid(self, states: np.ndarray) -> np.ndarray:
@@ -215,7 +215,7 @@ class ChainDomain(Domain):
                 seg = np.repeat(np.arange(len(e)), k)
                 first = np.cumsum(k) - k
                 t = (np.arange(len(seg)) - first[seg] + 1) / steps[start:stop][seg]
-                states = self.periodicity.wrap(self.interpolate(a[e][seg], b[e][seg], t))
+                states = self.wrap(self.interpolate(a[e][seg], b[e][seg], t))
                 bad = ~self._chain_free(self.joint_positions(states))
                 ok[e[np.unique(seg[bad])]] = False
             start = stop

@@ -208,7 +208,7 @@ class LearnedSampler(Sampler):
             return self._sample_valid(problem, n, rng)
         # ~candidates * n decoded draws (the valid ones, ~87 %, are the candidates), then thin
         states, attempts = self._sample_valid(problem, int(np.ceil(self.candidates * n / self.oversample)), rng)
-        out = thin_to(states, n, self.min_spacing)
+        out = thin_to(states, n, self.min_spacing, problem.domain.periodicity)
         if len(out) < n:  # rare: too few valid draws; top up unthinned
             more, extra = self._sample_valid(problem, n - len(out), rng)
             out, attempts = np.concatenate([out, more]), attempts + extra

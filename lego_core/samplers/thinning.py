@@ -13,11 +13,19 @@ Python loop over the candidates would dominate; ``greedy_thin`` decides it in ve
 rounds over the conflict pairs instead (a state is dropped as soon as an earlier neighbour is kept,
 kept once all its earlier neighbours are dropped). It returns exactly the sequential answer (a
 property test checks it against the loop).
+
+Distances are the space's metric: with a ``Periodicity`` (a chain's joint angles) two states on
+either side of the seam (+pi - e, -pi + e) are 2e apart and conflict (the neighbour index is
+``graphs.periodic.neighbour_tree``). The one-per-cell pre-filter needs nothing more: two states in
+one cell are at most the cell's diagonal apart in the plain metric, and the wrapped distance is
+never larger.
 """
 from __future__ import annotations
 
 import numpy as np
-from scipy.spatial import cKDTree
+
+from lego_core.domains.periodic import Periodicity
+from lego_core.graphs.periodic import neighbour_tree
 
 #: The spacing the 2D benchmark and ``lego-plan --world-seed`` use (unit square, r = 0.1), the best
 #: of 0.02-0.05 measured (docs/measurements.md). Maps have none by default (on the depot map it
@@ -25,12 +33,14 @@ from scipy.spatial import cKDTree
 WALL_WORLD_SPACING = 0.03
 
 
-def greedy_thin(states: np.ndarray, min_spacing: float, n: int | None = None) -> np.ndarray:
+def greedy_thin(states: np.ndarray, min_spacing: float, n: int | None = None,
+                periodicity: Periodicity | None = None) -> np.ndarray:
     """Indices (ascending) of the states the sequential rule keeps: state i is kept unless a kept
-    state j < i lies closer than ``min_spacing`` (Euclidean). ``n``: only the first n kept."""
+    state j < i lies closer than ``min_spacing`` (Euclidean, across the seams of ``periodicity``).
+    ``n``: only the first n kept."""
     states = np.asarray(states, dtype=float)
     m = len(states)
-    pairs = (cKDTree(states).query_pairs(np.nextafter(min_spacing, 0.0), output_type="ndarray")
+    pairs = (neighbour_tree(states, periodicity).query_pairs(np.nextafter(min_spacing, 0.0), output_type="ndarray")
              if m and min_spacing > 0 else np.zeros((0, 2), dtype=np.int64))
     if len(pairs) == 0:  # nothing conflicts: every state is kept
         keep = np.arange(m)
@@ -70,7 +80,8 @@ def first_per_cell(states: np.ndarray, cell: float) -> np.ndarray:
     return np.sort(first)
 
 
-def spread_indices(states: np.ndarray, n: int, min_spacing: float) -> np.ndarray:
+def spread_indices(states: np.ndarray, n: int, min_spacing: float,
+                   periodicity: Periodicity | None = None) -> np.ndarray:
     """The states ``thin_to`` keeps, as indices: first one per cell of side min_spacing / sqrt(d)
     (two states in one cell are closer than min_spacing, so the greedy rule keeps at most one of
     them; taking the first is cheap and cuts a 450-candidate draw at a gap to ~230 survivors, and
@@ -79,14 +90,15 @@ def spread_indices(states: np.ndarray, n: int, min_spacing: float) -> np.ndarray
     if min_spacing <= 0 or len(states) == 0:
         return np.arange(min(n, len(states)))
     first = first_per_cell(states, min_spacing / np.sqrt(states.shape[1]))
-    keep = first[greedy_thin(states[first], min_spacing, n)]
+    keep = first[greedy_thin(states[first], min_spacing, n, periodicity)]
     if len(keep) < n:
         dropped = np.setdiff1d(np.arange(len(states)), keep, assume_unique=True)
         keep = np.concatenate([keep, dropped[: n - len(keep)]])
     return keep
 
 
-def thin_to(states: np.ndarray, n: int, min_spacing: float) -> np.ndarray:
+def thin_to(states: np.ndarray, n: int, min_spacing: float, periodicity: Periodicity | None = None) -> np.ndarray:
     """n states (fewer only if fewer are given) spread out: ``spread_indices``; if fewer than n
-    survive, the dropped ones follow in draw order, so the roadmap keeps its size. Deterministic."""
-    return np.asarray(states)[spread_indices(states, n, min_spacing)]
+    survive, the dropped ones follow in draw order, so the roadmap keeps its size. Deterministic.
+    ``periodicity``: the domain's (``Domain.periodicity``), so spacing is measured across seams."""
+    return np.asarray(states)[spread_indices(states, n, min_spacing, periodicity)]

@@ -3,8 +3,9 @@ candidate path, drop the invalid ones, repeat until the candidate is fully valid
 
 The graph is the roadmap's ``CsrGraph``, built once per search; invalid edges are removed from it
 in place (+inf), so an iteration costs one shortest-path search and a few vectorized look-ups.
-Inner search: ``"dijkstra"`` (default) is scipy's C Dijkstra; ``"astar"`` a pure-Python A* with
-the Euclidean heuristic (admissible and consistent for Euclidean edge costs). Both return a
+Inner search: ``"dijkstra"`` (default) is scipy's C Dijkstra; ``"astar"`` a pure-Python A* whose
+heuristic is the domain's C-space metric to the target (``Domain.distance``: on a torus the short way
+round, so it stays admissible and consistent for edge costs measured the same way). Both return a
 shortest path of the current graph, so the lazy loop and its result are the same; the C Dijkstra
 is the faster (docs/measurements.md). Which edges an iteration checks is the edge selector's
 choice (``search.selectors``).
@@ -37,12 +38,12 @@ class SearchResult:
     stats: dict = field(default_factory=dict)
 
 
-def _dijkstra(graph: CsrGraph, vertices: np.ndarray, source: int, target: int):
+def _dijkstra(graph: CsrGraph, vertices: np.ndarray, source: int, target: int, distance):
     return graph.shortest_path(source, target)
 
 
-def _astar(graph: CsrGraph, vertices: np.ndarray, source: int, target: int):
-    h = np.linalg.norm(vertices - vertices[target], axis=1)
+def _astar(graph: CsrGraph, vertices: np.ndarray, source: int, target: int, distance):
+    h = np.asarray(distance(vertices, vertices[target][None, :]), dtype=float).reshape(-1)
     indptr, cols, w = graph.indptr, graph.cols.tolist(), graph.base_data.tolist()
     g = {source: 0.0}
     parent = {source: -1}
@@ -71,7 +72,8 @@ def _astar(graph: CsrGraph, vertices: np.ndarray, source: int, target: int):
     return None, float("inf")
 
 
-#: name -> inner search (graph, vertex positions, source, target) -> (path or None, cost)
+#: name -> inner search (graph, vertex positions, source, target, distance) -> (path or None, cost);
+#: ``distance(a, b)`` is the domain's metric (rows of a against rows of b, broadcast)
 INNER_SEARCHES = {"dijkstra": _dijkstra, "astar": _astar}
 
 
@@ -111,7 +113,7 @@ def lazy_shortest_path(roadmap: Roadmap, domain, source: int, target: int, *, in
         if deadline is not None and time.perf_counter() > deadline:
             return result(False, None, float("inf"), timed_out=True)
         iterations += 1
-        path, cost = search(graph, roadmap.vertices, source, target)
+        path, cost = search(graph, roadmap.vertices, source, target, domain.distance)
         if path is None:
             return result(False, None, float("inf"))
         eids = graph.path_edges(path, check=False)

@@ -116,7 +116,7 @@ def test_a_path_across_plus_minus_pi_is_short():
     b = np.array([[-np.pi + 0.05, 0.0, 0.0]])
     assert np.isclose(d.edge_cost(a, b)[0], 0.1)
     assert d.edges_valid(a, b)[0]
-    assert not d.edges_valid_sampled(a, b, 0.01)[0]  # the unwrapped straight line sweeps through 0
+    assert d.edges_valid_sampled(a, b, 0.01)[0]  # the sampled check goes the short way round too
     rm = Roadmap.rdisc(np.vstack([a, b, [[0.0, 0.0, 0.0]]]), 0.2, cost_fn=d.edge_cost, periodicity=d.periodicity)
     assert rm.edges.tolist() == [[0, 1]] and np.isclose(rm.costs[0], 0.1)
     from lego_core.planner import Planner, PlannerConfig
