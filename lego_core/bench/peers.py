@@ -8,6 +8,17 @@ threshold is +inf so it, too, stops at its first solution. (Known quirk: PRM's f
 from one solve() call is noisy because its solution check waits on a lock; every row is measured
 the same way.) OMPL runs in worker processes whose stderr is discarded: the nanobind bindings print
 reference-leak warnings at interpreter exit.
+
+State space: the domain's ``state_space_components()`` (``domains.periodic.SpaceComponent``). A
+Euclidean domain (2D worlds, maps) is one RealVectorStateSpace with the domain's bounds; a chain is
+a CompoundStateSpace, an SO2StateSpace per periodic joint and a RealVectorStateSpace per run of
+bounded coordinates (the snake's base x, y; its limited joints), each weighted 1. OMPL's compound
+distance sums its factors' distances (an L1 over the joints where our roadmaps use the L2 norm of
+the wrapped difference): it steers OMPL's nearest neighbours and RRTConnect's range only. Validity is
+ours on both sides: states by ``Domain.is_valid``, motions by ``Domain.edges_valid`` (the chains:
+interpolation the short way round, checked so that no chain point moves more than the domain's
+``workspace_step`` between checked states, the same edge test our roadmaps use); path cost is
+``Domain.edge_cost`` (the wrapped length on a torus).
 """
 from __future__ import annotations
 
@@ -25,6 +36,63 @@ def _silence():
     os.dup2(devnull, 2)
 
 
+class _OmplSpace:
+    """An OMPL state space for ``domain`` and the conversions between its states and our rows."""
+
+    def __init__(self, ob, domain):
+        self.dim = domain.dim
+        comps = domain.state_space_components()
+        covered = sorted(i for c in comps for i in c.indices)
+        if covered != list(range(self.dim)):
+            raise ValueError(f"{domain.name}: state space components cover coordinates {covered}, not 0..{self.dim - 1}")
+        if len(comps) == 1 and comps[0].kind == "real":  # Euclidean: a plain vector space
+            self.space, self.comps = self._real(ob, domain, comps[0].indices), None
+            return
+        self.comps = comps
+        self.space = ob.CompoundStateSpace()
+        for c in comps:
+            if c.kind == "so2":
+                self.space.addSubspace(ob.SO2StateSpace(), 1.0)
+            elif c.kind == "real":
+                self.space.addSubspace(self._real(ob, domain, c.indices), 1.0)
+            else:
+                raise ValueError(f"{domain.name}: no OMPL state space for a {c.kind!r} component")
+
+    @staticmethod
+    def _real(ob, domain, indices):
+        space = ob.RealVectorStateSpace(len(indices))
+        bounds = ob.RealVectorBounds(len(indices))
+        for k, i in enumerate(indices):
+            bounds.setLow(k, float(domain.lower[i]))
+            bounds.setHigh(k, float(domain.upper[i]))
+        space.setBounds(bounds)
+        return space
+
+    def to_row(self, s) -> np.ndarray:
+        if self.comps is None:
+            return np.array([s[i] for i in range(self.dim)], dtype=float)
+        row = np.empty(self.dim)
+        for k, c in enumerate(self.comps):
+            sub = s[k]
+            if c.kind == "so2":
+                row[c.indices[0]] = sub.value
+            else:
+                row[list(c.indices)] = [sub[j] for j in range(len(c.indices))]
+        return row
+
+    def set_state(self, s, values) -> None:
+        if self.comps is None:
+            for i in range(self.dim):
+                s[i] = float(values[i])
+            return
+        for k, c in enumerate(self.comps):
+            if c.kind == "so2":
+                s[k].value = float(values[c.indices[0]])
+            else:
+                for j, i in enumerate(c.indices):
+                    s[k][j] = float(values[i])
+
+
 def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, seed: int) -> dict:
     from ompl import base as ob
     from ompl import geometric as og
@@ -32,23 +100,16 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
 
     ou.setLogLevel(ou.LOG_NONE)
     ou.RNG.setSeed(int(seed) % (2**31 - 1) + 1)
-    dim = domain.dim
-    space = ob.RealVectorStateSpace(dim)
-    bounds = ob.RealVectorBounds(dim)
-    for i in range(dim):
-        bounds.setLow(i, float(domain.lower[i]))
-        bounds.setHigh(i, float(domain.upper[i]))
-    space.setBounds(bounds)
+    ospace = _OmplSpace(ob, domain)
+    space = ospace.space
     si = ob.SpaceInformation(space)
 
     def valid(s):
-        return bool(domain.is_valid(np.array([[s[i] for i in range(dim)]]))[0])
+        return bool(domain.is_valid(ospace.to_row(s)[None])[0])
 
     class Motion(ob.MotionValidator):
         def checkMotion(self, s1, s2, *args):
-            a = np.array([[s1[i] for i in range(dim)]])
-            b = np.array([[s2[i] for i in range(dim)]])
-            return bool(domain.edges_valid(a, b)[0])
+            return bool(domain.edges_valid(ospace.to_row(s1)[None], ospace.to_row(s2)[None])[0])
 
     si.setStateValidityChecker(valid)
     motion = Motion(si)
@@ -56,8 +117,8 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
     si.setup()
     pdef = ob.ProblemDefinition(si)
     s, g = space.allocState(), space.allocState()
-    for i in range(dim):
-        s[i], g[i] = float(start[i]), float(goal[i])
+    ospace.set_state(s, start)
+    ospace.set_state(g, goal)
     pdef.setStartAndGoalStates(s, g)
     cls = {"ompl-prm": og.PRM, "ompl-prmstar": og.PRMstar, "ompl-rrtconnect": og.RRTConnect}[planner_name]
     if planner_name == "ompl-prmstar":
@@ -74,9 +135,9 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
     if not exact:
         return {"success": False, "time_s": elapsed, "cost": None}
     path = pdef.getSolutionPath()
-    states = np.array([[path.getState(k)[i] for i in range(dim)] for k in range(path.getStateCount())])
+    states = np.array([ospace.to_row(path.getState(k)) for k in range(path.getStateCount())])
     ok = bool(domain.edges_valid(states[:-1], states[1:]).all())
-    cost = float(np.linalg.norm(np.diff(states, axis=0), axis=1).sum())
+    cost = float(domain.edge_cost(states[:-1], states[1:]).sum())
     return {"success": ok, "time_s": elapsed, "cost": cost if ok else None}
 
 

@@ -89,6 +89,14 @@ class Domain(ABC):
             return np.asarray(states, dtype=float)
         return self.periodicity.wrap(states)
 
+    def state_space_components(self):
+        """The C-space as a product of ``domains.periodic.SpaceComponent`` factors (real boxes, SO(2)
+        angles), in coordinate order: what an OMPL peer builds its state space from. Derived from
+        ``periodicity``; a domain with another structure overrides it."""
+        from lego_core.domains.periodic import space_components
+
+        return space_components(self.dim, self.periodicity)
+
     def interpolate(self, a: np.ndarray, b: np.ndarray, t: np.ndarray) -> np.ndarray:
         """States at fractions ``t`` along the edge a-b (a, b: (m, d); t: (m,) or scalar)."""
         a = np.asarray(a, dtype=float)

@@ -50,3 +50,39 @@ class Periodicity:
             w = np.mod(s[..., m] - o, p)
             s[..., m] = np.where(w >= p, 0.0, w) + o  # mod can round up to exactly p
         return s
+
+
+@dataclass(frozen=True)
+class SpaceComponent:
+    """One factor of a C-space as a product: ``"real"`` (a box of the coordinates ``indices``) or
+    ``"so2"`` (one angle in [-pi, pi), the short way round). What an OMPL peer builds its compound
+    state space from (``bench.peers``)."""
+
+    kind: str
+    indices: tuple[int, ...]
+
+
+def space_components(dim: int, periodicity: Periodicity | None) -> tuple[SpaceComponent, ...]:
+    """The C-space as a product, in coordinate order: runs of non-periodic coordinates are one
+    ``real`` factor each, every periodic one an ``so2`` factor. Periodic coordinates must be angles
+    ([-pi, pi), period 2 pi): SO(2) is the only circle OMPL offers."""
+    if periodicity is None or not periodicity.mask.any():
+        return (SpaceComponent("real", tuple(range(dim))),)
+    if len(periodicity.periods) != dim:
+        raise ValueError(f"periodicity has {len(periodicity.periods)} coordinates, the space {dim}")
+    out: list[SpaceComponent] = []
+    run: list[int] = []
+    for i in range(dim):
+        if periodicity.periods[i] == 0:
+            run.append(i)
+            continue
+        if not (np.isclose(periodicity.periods[i], 2 * np.pi) and np.isclose(periodicity.origin[i], -np.pi)):
+            raise ValueError(f"coordinate {i} is periodic in [{periodicity.origin[i]}, "
+                             f"{periodicity.origin[i] + periodicity.periods[i]}): only angles in [-pi, pi) map to SO(2)")
+        if run:
+            out.append(SpaceComponent("real", tuple(run)))
+            run = []
+        out.append(SpaceComponent("so2", (i,)))
+    if run:
+        out.append(SpaceComponent("real", tuple(run)))
+    return tuple(out)
