@@ -179,20 +179,24 @@ def solve_with_ompl(planner_name: str, domain, start, goal, budget_s: float, see
 
 
 def _job(args):
-    planner_name, world_spec, start, goal, budget_s, seed = args
+    planner_name, checker, world_spec, start, goal, budget_s, seed = args
     domain = world_spec.build()
-    return solve_with_ompl(planner_name, domain, np.asarray(start), np.asarray(goal), budget_s, seed)
+    return solve_with_ompl(planner_name, domain, np.asarray(start), np.asarray(goal), budget_s, seed, checker=checker)
 
 
-def run_peer(planner_name: str, jobs: list[tuple], workers: int = 1, progress: bool = True) -> list[dict]:
-    """Solve each (world_spec, start, goal, budget, seed) in worker processes; results in order."""
+def run_peer(planner_name: str, jobs: list[tuple], workers: int = 1, progress: bool = True,
+             checker: str = "domain") -> list[dict]:
+    """Solve each (world_spec, start, goal, budget, seed) in worker processes; results in order.
+    ``checker``: see ``CHECKERS`` ("grid" for occupancy maps)."""
+    if checker not in CHECKERS:
+        raise ValueError(f"checker must be one of {CHECKERS}, got {checker!r}")
     from concurrent.futures import ProcessPoolExecutor
 
     try:
         import ompl  # noqa: F401
     except ImportError as exc:
         raise RuntimeError(f"OMPL is not installed ({exc}); run scripts/setup.sh") from None
-    args = [(planner_name, *job) for job in jobs]
+    args = [(planner_name, checker, *job) for job in jobs]
     out = []
     bar = None
     if progress:

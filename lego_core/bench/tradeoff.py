@@ -200,7 +200,10 @@ def map_peer_rows(cfg: BenchConfig, tm, queries, workers: int, progress: bool) -
         jobs = [(tm.spec, q.start.tolist(), q.goal.tolist(), cfg.time_budget, cfg.seed + k)
                 for k, q in enumerate(queries)]
         outcomes = []
-        for r, q in zip(run_peer(peer, jobs, workers=workers, progress=progress), queries):
+        # OMPL checks states by one look-up in the inflated grid (peers.grid_validity), what a native
+        # setup costs; its paths are then judged by the exact edge test like ours (a corner it clipped
+        # between its 0.5-cell motion checks is a failure)
+        for r, q in zip(run_peer(peer, jobs, workers=workers, progress=progress, checker="grid"), queries):
             if not r["success"]:
                 outcomes.append((False, r["time_s"], None))
                 continue
