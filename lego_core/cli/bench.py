@@ -18,7 +18,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-from lego_core.bench.experiments import BenchConfig, run_benchmark
+from lego_core.bench.experiments import BenchConfig, base_sampler, is_learned, model_path_for, run_benchmark
 from lego_core.bench.peers import PEERS
 from lego_core.bench.report import sweep_lines, table_lines, title, write_json, write_markdown, write_pngs
 from lego_core.domains.registry import domain_entry, domain_names
@@ -140,6 +140,8 @@ def main(argv=None) -> int:
     except ValueError as exc:
         print(f"lego-bench: {exc}", file=sys.stderr)
         return 2
+    if args.samplers is None and cfg.domain != "maps":
+        cfg = _without_missing_models(cfg)
     # Small-batch decoder calls: one intra-op thread is faster than two fighting over 2 cores.
     import torch
 
@@ -170,6 +172,22 @@ def main(argv=None) -> int:
         for p in write_pngs(result, args.png_dir):
             print(f"wrote {p}")
     return 0
+
+
+def _without_missing_models(cfg: BenchConfig) -> BenchConfig:
+    """The domain's default sampler list without the learned samplers that have no model file yet
+    (each named on stderr): a default run works on a fresh domain; a sampler asked for by name
+    with ``--samplers`` and no model is still an error."""
+    keep = []
+    for name in cfg.samplers:
+        base = base_sampler(name)
+        path = model_path_for(cfg, base) if is_learned(base) else None
+        if path is not None and not path.is_file():
+            print(f"lego-bench: no model for {name} on {cfg.domain} ({path}); its row is left out "
+                  "(models/README.md says how to make one)", file=sys.stderr)
+            continue
+        keep.append(name)
+    return replace(cfg, samplers=tuple(keep))
 
 
 def _tradeoff(cfg: BenchConfig, gaps: list[str], args, argv) -> int:

@@ -73,3 +73,15 @@ def test_lego_bench_reports_missing_models(tmp_path):
     p = subprocess.run([str(BIN / "lego-bench"), "--samplers", "lego", "--models-dir", str(tmp_path), "--quiet"],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2 and "not found" in p.stderr
+
+
+def test_default_sampler_list_leaves_out_learned_samplers_without_a_model(tmp_path, capsys):
+    from lego_core.bench.experiments import BenchConfig
+    from lego_core.cli.bench import _without_missing_models
+
+    (tmp_path / "sp_2d.pt").write_bytes(b"")  # only its existence is asked here
+    cfg = BenchConfig(samplers=("halton", "lego", "sp", "lego+anytime", "gaussian"), models_dir=str(tmp_path))
+    kept = _without_missing_models(cfg)
+    assert kept.samplers == ("halton", "sp", "gaussian")
+    err = capsys.readouterr().err
+    assert "no model for lego on 2d" in err and "no model for lego+anytime on 2d" in err and "sp " not in err
