@@ -37,7 +37,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", type=Path, help="YAML with 'dataset' and 'extraction' sections "
                    "(default: config/dataset.yaml)")
     p.add_argument("--domain", choices=list(domain_names()),
-                   help="2d: generated unit-square worlds; map: --maps files; arm3|arm7|snake5|snake9: chains")
+                   help="a registered domain (lego_core/domains/registry.py): 2d generated unit-square worlds; map the --maps "
+                        "files; genmap generated training maps; arm3|arm7|snake5|snake9 chains; manip7|manip8 the "
+                        "pybullet arm (maps is the benchmark's family of test maps, not a dataset source)")
     p.add_argument("--family", choices=["walls", "walls+squares", "squares"], help="2d world family")
     p.add_argument("--gap", choices=["large", "medium", "small", "mixed"], help="2d gap class")
     p.add_argument("--worlds", type=int, help="number of 2d worlds")
