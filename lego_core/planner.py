@@ -30,13 +30,18 @@ from lego_core.graphs.world import EdgeStatusCache, HaltonGraph, WorldRoadmaps
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.classic import HaltonSampler
-from lego_core.graphs.map_roadmap import MapRoadmap
+from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
 from lego_core.samplers.registry import sampler_share
+from lego_core.search.grid_search import cold_grid_path
 from lego_core.search.lazysp import SELECTORS, lazy_shortest_path
 
 
 #: PlannerConfig.roadmap values.
 ROADMAPS = ("auto", "sampled", "map")
+#: Default PlannerConfig.cold_grid_max_cells: the grid search's time grows with the cells it
+#: explores (its search object over the whole grid is built on the first query), the sampled
+#: roadmap's much less; measured in docs/measurements.md, "Cold query (session 5)".
+COLD_GRID_MAX_CELLS = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -90,6 +95,13 @@ class PlannerConfig(ConfigMixin):
     #: LazySP checks and finds blocked; on the depot map 0.5 cut the edges a learned query checks
     #: ~4x at the same path cost (docs/measurements.md, "Time vs cost benchmarks"). 1.0: the paper.
     learned_radius_scale: float = 1.0
+    #: The cold query (roadmap "map", the map roadmap not built yet) on a map of at most this many
+    #: cells is answered by an early-exit grid search on the inflated grid, shortcut against the
+    #: domain (search.grid_search.early_exit_grid_path; stats["roadmap"] "grid", reported as
+    #: "grid_search"), instead of the sampled roadmap, whose LazySP edge checks on a fresh roadmap
+    #: cost more; larger maps, and any grid answer the exact edge test rejects, go to the sampled
+    #: roadmap. 0: never. COLD_GRID_MAX_CELLS says why the default is what it is.
+    cold_grid_max_cells: int = COLD_GRID_MAX_CELLS
 
     def validate(self) -> None:
         if self.num_samples < 0:
@@ -110,6 +122,8 @@ class PlannerConfig(ConfigMixin):
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
         if self.roadmap not in ROADMAPS:
             raise ValueError(f"roadmap must be one of {list(ROADMAPS)}, got {self.roadmap!r}")
+        if self.cold_grid_max_cells < 0:
+            raise ValueError(f"cold_grid_max_cells must be >= 0 (0: never), got {self.cold_grid_max_cells}")
         if self.lazy_selector != "auto" and self.lazy_selector not in SELECTORS:
             raise ValueError(f"lazy_selector must be 'auto' or one of {list(SELECTORS)}, got {self.lazy_selector!r}")
 
@@ -147,9 +161,14 @@ def check_request(num_samples=None, timeout=None, goal_tolerance=None) -> None:
             raise PlanningError(ErrorCode.INVALID_REQUEST, f"{name} must be finite and >= 0, got {v}")
 
 
+#: What a plan reports as its sampler when a roadmap other than the sampled one answered.
+ANSWER_LABELS = {"map": "map_roadmap", "grid": "grid_search"}
+
+
 def answered_by(result: "PlanResult", sampler_label: str) -> str:
-    """What a plan reports as its sampler: "map_roadmap" when the map roadmap answered, else the label."""
-    return "map_roadmap" if result.stats.get("roadmap") == "map" else sampler_label
+    """What a plan reports as its sampler: "map_roadmap" when the map roadmap answered,
+    "grid_search" when the cold grid search did, else the sampler's label."""
+    return ANSWER_LABELS.get(result.stats.get("roadmap"), sampler_label)
 
 
 def path_cost(domain: Domain, path: np.ndarray) -> float:
@@ -241,6 +260,28 @@ class Planner:
         stats.update(roadmap="map", num_nodes=len(mr.vertices) + 2, num_edges=mr.num_edges, path_cost=cost)
         return PlanResult(True, ErrorCode.NONE, "", path, cost, time.perf_counter() - t0, stats, start, goal)
 
+    def cold_grid_applies(self) -> bool:
+        """Whether a query now would be answered by the cold grid search: roadmap "map" on a map
+        whose map roadmap is not built yet, with at most ``cold_grid_max_cells`` cells."""
+        return (self._map_roadmap_mode() == "map" and 0 < self.domain.grid.blocked.size <= self.config.cold_grid_max_cells
+                and MapRoadmap.ready(self.domain) is None)
+
+    def _plan_on_grid(self, start, goal, t0, stats) -> PlanResult | None:
+        """The cold grid search's answer (shortcut as configured), or None when it has none or the
+        domain's exact edge test rejects a segment of it (then the sampled roadmap answers)."""
+        tg = time.perf_counter()
+        found = cold_grid_path(self.domain, start, goal)
+        path = found.path
+        if found.success and self.config.shortcut:  # pruning first: fewer states for the greedy pass
+            path = shortcut_path(self.domain, prune_path(self.domain, path))
+        valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())
+        stats["grid_search_time"] = time.perf_counter() - tg
+        if not valid:
+            return None
+        cost = path_cost(self.domain, path)
+        stats.update(roadmap="grid", num_nodes=len(found.cells), path_cost=cost)
+        return PlanResult(True, ErrorCode.NONE, "", path, cost, time.perf_counter() - t0, stats, start, goal)
+
     # -- roadmap pieces --------------------------------------------------------------------------
     def _split(self, num_samples: int) -> tuple[int, int]:
         """(sampler nodes, Halton nodes) for a query of num_samples."""
@@ -314,8 +355,11 @@ class Planner:
         try:
             map_later = self._map_roadmap_mode() is not None  # the map roadmap may answer after sampling
             if self._map_roadmap_mode() == "map":
+                cold = self.cold_grid_applies()
                 map_later = build_after = MapRoadmap.ready(self.domain) is None  # asked again only if still building
                 answer = self._plan_on_map(start, goal, t0, stats)
+                if answer is None and cold:
+                    answer = self._plan_on_grid(start, goal, t0, stats)
                 if answer is not None:
                     return answer
             return self._plan(start, goal, n, deadline, t0, stats, seed, keep_roadmap, map_later)

@@ -43,7 +43,8 @@ def planner_config(s: Settings) -> PlannerConfig:
     return PlannerConfig(num_samples=s.num_samples, learned_ratio=s.learned_ratio,
                          connection_radius=s.connection_radius if s.connection_radius > 0 else None,
                          timeout=s.planning_timeout, anytime=s.anytime, densify_batch=s.densify_batch,
-                         goal_tolerance=s.tolerance, shortcut=s.shortcut, seed=s.seed, roadmap=s.roadmap)
+                         goal_tolerance=s.tolerance, shortcut=s.shortcut, seed=s.seed, roadmap=s.roadmap,
+                         cold_grid_max_cells=s.cold_grid_max_cells)
 
 
 def build_world(snap: MapSnapshot, s: Settings, domain: OccupancyGridDomain | None = None,

@@ -19,6 +19,14 @@ MCP's moves are a cell cost, so it cannot forbid the corner cuts the domain reje
 10 % shorter than a valid path on a 2-cell maze). ``mcp_shortest_cost`` keeps MCP as a timing
 reference (early exit, corner cuts allowed: a lower bound on the cost). Figures:
 docs/measurements.md, "Maps: mazes, rooms, caves".
+
+One-off paths on a map seen for the first time (the planner's cold answer), where building the
+whole cell graph (``grid_shortest_path``: its CSR build and whole-component Dijkstra pay off only
+over many queries on one map) costs more than the query: ``cold_grid_path`` tries the straight
+segment, then ``corridor_grid_path`` (an early-exit search on a coarse grid, then the exact cell
+graph of only the fine cells near the coarse path), then ``early_exit_grid_path`` (MCP's early-exit
+4-connected search on the whole fine grid). Each returns straight runs merged into single
+segments (start, the cells where the direction changes, goal).
 """
 from __future__ import annotations
 
@@ -52,6 +60,7 @@ class _GridCache:
     def __init__(self):
         self.lock = threading.Lock()
         self.mcp = None
+        self.mcp_sides = None  # 4-connected, for early_exit_grid_path
         self.graphs: dict[int, sparse.csr_matrix] = {}  # connectivity -> cell graph
 
 
@@ -149,6 +158,108 @@ def mcp_shortest_cost(domain, start, goal) -> float:
             cache.mcp = MCP_Geometric(np.where(grid.blocked, np.inf, 1.0), fully_connected=True)
         cum, _ = cache.mcp.find_costs([(int(rs), int(cs))], [(int(rg), int(cg))], find_all_ends=True)
         return float(cum[int(rg), int(cg)]) * grid.resolution
+
+
+def early_exit_grid_path(domain, start, goal) -> GridPath:
+    """A 4-connected path from ``start`` to ``goal`` through free cells of the domain's inflated
+    grid: skimage ``MCP_Geometric`` stopping at the goal's cell. 4-connected because a side move
+    between two free cells is always a segment the domain accepts, while a diagonal past a blocked
+    side cell may not be; and two cells joined by ``grid_shortest_path``'s moves are joined by side
+    moves too, so it fails only where that fails. The staircase it returns is for shortcutting.
+    ``cells``: every cell visited."""
+    from skimage.graph import MCP_Geometric
+
+    grid = domain.grid
+    pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
+    if grid.points_blocked(pts).any():
+        return _fail(f"start {pts[0].tolist()} or goal {pts[1].tolist()} is blocked or outside the map")
+    (rs, rg), (cs, cg) = grid.cells_of(pts)
+    cache = _cache(domain)
+    with cache.lock:  # the MCP object holds the search's state
+        if cache.mcp_sides is None:
+            cache.mcp_sides = MCP_Geometric(np.where(grid.blocked, np.inf, 1.0), fully_connected=False)
+        cache.mcp_sides.find_costs([(int(rs), int(cs))], [(int(rg), int(cg))], find_all_ends=True)
+        try:
+            cells = np.asarray(cache.mcp_sides.traceback((int(rg), int(cg))), dtype=np.int64).reshape(-1, 2)
+        except ValueError:  # skimage: "no minimum-cost path was found"
+            return _fail(f"no grid path from {pts[0].tolist()} to {pts[1].tolist()}")
+    path = np.vstack([pts[0], grid.cell_centers(*_turning_cells(cells).T), pts[1]])
+    cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return GridPath(True, path, cost, cells)
+
+
+#: corridor_grid_path's coarse cells: COARSE_FACTOR x COARSE_FACTOR fine cells each.
+COARSE_FACTOR = 2
+
+
+def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin: int = 1) -> GridPath:
+    """An 8-connected grid path (the moves of ``grid_shortest_path``) from ``start`` to ``goal``
+    found in two levels: skimage ``MCP_Geometric``'s early-exit search on a coarse grid whose cell
+    (``factor`` x ``factor`` fine cells) is free when any of its fine cells is (so every fine path
+    has a coarse image), then the exact Dijkstra of ``grid_shortest_path`` on only the free fine
+    cells within ``margin`` coarse cells of the coarse path (a cropped cell graph). Shortest within
+    that corridor, not always on the whole grid. Fails (a message) when the corridor holds no fine
+    path: a coarse cell free by one fine cell can join passages that do not meet."""
+    from skimage.graph import MCP_Geometric
+
+    grid = domain.grid
+    pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
+    if grid.points_blocked(pts).any():
+        return _fail(f"start {pts[0].tolist()} or goal {pts[1].tolist()} is blocked or outside the map")
+    (rs, rg), (cs, cg) = grid.cells_of(pts)
+    s, g = (int(rs), int(cs)), (int(rg), int(cg))
+    blocked = grid.blocked
+    h, w = blocked.shape
+    hc, wc = -(-h // factor), -(-w // factor)
+    padded = np.ones((hc * factor, wc * factor), dtype=bool)
+    padded[:h, :w] = blocked
+    coarse_blocked = padded.reshape(hc, factor, wc, factor).all(axis=(1, 3))
+    mcp = MCP_Geometric(np.where(coarse_blocked, np.inf, 1.0), fully_connected=True)
+    cs_, cg_ = (s[0] // factor, s[1] // factor), (g[0] // factor, g[1] // factor)
+    mcp.find_costs([cs_], [cg_], find_all_ends=True)
+    try:
+        coarse = np.asarray(mcp.traceback(cg_), dtype=np.int64).reshape(-1, 2)
+    except ValueError:
+        return _fail(f"no coarse grid path from {pts[0].tolist()} to {pts[1].tolist()}")
+    lo = np.maximum(coarse.min(axis=0) - margin, 0) * factor
+    hi = np.minimum((coarse.max(axis=0) + margin + 1) * factor, (h, w))
+    band = np.zeros((hc + 2 * margin, wc + 2 * margin), dtype=bool)  # coarse cells near the path
+    for dr in range(2 * margin + 1):
+        for dc in range(2 * margin + 1):
+            band[coarse[:, 0] + dr, coarse[:, 1] + dc] = True
+    band = band[margin:margin + hc, margin:margin + wc]
+    near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[lo[0]:hi[0], lo[1]:hi[1]]
+    sub = blocked[lo[0]:hi[0], lo[1]:hi[1]] | ~near
+    cells = _cell_path(_GridCache(), sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]), 8)
+    if cells is None:
+        return _fail(f"the coarse corridor from {pts[0].tolist()} to {pts[1].tolist()} holds no grid path")
+    cells = cells + lo
+    path = np.vstack([pts[0], grid.cell_centers(*_turning_cells(cells).T), pts[1]])
+    cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return GridPath(True, path, cost, cells)
+
+
+def cold_grid_path(domain, start, goal) -> GridPath:
+    """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
+    the straight segment when the domain's edge test accepts it (``cells`` empty for both), else ``corridor_grid_path``, else
+    ``early_exit_grid_path``; the last one's failure when all fail."""
+    pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
+    if np.array_equal(pts[0], pts[1]) and not domain.grid.points_blocked(pts[:1])[0]:
+        return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))
+    if domain.edges_valid(pts[:1], pts[1:])[0]:
+        return GridPath(True, pts, float(np.linalg.norm(pts[1] - pts[0])), np.zeros((0, 2), dtype=np.int64))
+    found = corridor_grid_path(domain, pts[0], pts[1])
+    return found if found.success else early_exit_grid_path(domain, pts[0], pts[1])
+
+
+def _turning_cells(cells: np.ndarray) -> np.ndarray:
+    """The first and last cell and every cell where the step direction changes."""
+    if len(cells) <= 2:
+        return cells
+    step = np.diff(cells, axis=0)
+    turns = (step[1:] != step[:-1]).any(axis=1)
+    keep = np.concatenate([[True], turns, [True]])
+    return cells[keep]
 
 
 def _cell_path(cache: _GridCache, blocked: np.ndarray, s, g, connectivity: int) -> np.ndarray | None:

@@ -35,13 +35,15 @@ def test_learned_sampler_is_the_default_and_falls_back_with_a_reason(tmp_path):
     assert p.returncode == (0 if out["success"] else 1)
     assert out["stats"]["num_learned_nodes"] == 150 and out["stats"]["sampler"] == "lego"
     # the depot model on another map: refused, Halton plans, and stderr says why
+    # (--roadmap sampled: the sampler answers, not the default's cold grid search)
     p = run("--map", ROOT / "maps" / "tb3_sandbox.yaml", "--start", -1.5, -0.5, "--goal", 1.5, 0.5,
-            "--json", tmp_path / "b.json")
+            "--roadmap", "sampled", "--json", tmp_path / "b.json")
     out = json.loads((tmp_path / "b.json").read_text())
     assert out["sampler"] == "halton(fallback)"
     assert "trained on another map" in p.stderr and "falling back to Halton" in p.stderr
     # the depot model on the depot map inflated for another robot: used, with a note
-    p = run("--map", ROOT / "maps" / "depot.yaml", "--start", 2, 2, "--goal", 25, 12, "--json", tmp_path / "c.json")
+    p = run("--map", ROOT / "maps" / "depot.yaml", "--start", 2, 2, "--goal", 25, 12, "--roadmap", "sampled",
+            "--json", tmp_path / "c.json")
     assert json.loads((tmp_path / "c.json").read_text())["sampler"] == "lego"
     assert "trained with robot radius 0.2 m, this map is inflated by 0 m" in p.stderr
     # a model file that is not there

@@ -23,7 +23,8 @@ CONFIGS = [PlannerConfig, ExtractionConfig, DatasetConfig, CVAEConfig, BenchConf
 #: config/planner.yaml parameter -> PlannerConfig field (0.0 radius = None: the PRM* radius).
 NODE_TO_PLANNER = {"num_samples": "num_samples", "learned_ratio": "learned_ratio",
                    "connection_radius": "connection_radius", "planning_timeout": "timeout", "anytime": "anytime",
-                   "densify_batch": "densify_batch", "seed": "seed", "shortcut": "shortcut", "roadmap": "roadmap"}
+                   "densify_batch": "densify_batch", "seed": "seed", "shortcut": "shortcut", "roadmap": "roadmap",
+                   "cold_grid_max_cells": "cold_grid_max_cells"}
 #: node parameters that are no PlannerConfig default, and why.
 NODE_ONLY = {"tolerance": "metres on a robot's map; PlannerConfig's 0 keeps goals exact in any units",
              "use_final_approach_orientation": "the published path", "autostart": "ROS lifecycle",

@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 
 import numpy as np
+import pytest
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
@@ -102,30 +103,37 @@ def test_query_equals_a_full_dijkstra_and_the_pool_keeps_no_state():
         assert all(np.array_equal(a, b) for a, b in zip(paths, first))
 
 
-def test_cold_query_answers_before_the_map_roadmap_build_starts(monkeypatch):
-    """A cold "map" query answers from the sampled roadmap first and starts the map roadmap build
-    after that answer (a build beside it would share the GIL with it); the next query uses it."""
+@pytest.mark.parametrize("cold_cells, first_answer", [(None, "grid"), (0, "sampled")])
+def test_cold_query_answers_before_the_map_roadmap_build_starts(monkeypatch, cold_cells, first_answer):
+    """A cold "map" query answers first (from the cold grid search; with cold_grid_max_cells 0 from
+    the sampled roadmap) and starts the map roadmap build after that answer (a build beside it
+    would share the GIL with it); the next query uses it."""
     d = mg.room_grid(100, rooms=4, door=6, seed=3, resolution=0.1).domain(robot_radius=0.2)
-    planner = Planner(d, None, PlannerConfig())
+    planner = Planner(d, None, PlannerConfig() if cold_cells is None else PlannerConfig(cold_grid_max_cells=cold_cells))
     order = []
-    sampled, start_building = Planner._plan, MapRoadmap.start_building.__func__
+    sampled, on_grid, start_building = Planner._plan, Planner._plan_on_grid, MapRoadmap.start_building.__func__
 
     def plan_sampled(self, *args, **kwargs):
         order.append("sampled")
         return sampled(self, *args, **kwargs)
+
+    def plan_on_grid(self, *args, **kwargs):
+        order.append("grid")
+        return on_grid(self, *args, **kwargs)
 
     def build(cls, domain, on_ready=None):
         order.append("build")
         return start_building(cls, domain, on_ready)
 
     monkeypatch.setattr(Planner, "_plan", plan_sampled)
+    monkeypatch.setattr(Planner, "_plan_on_grid", plan_on_grid)
     monkeypatch.setattr(MapRoadmap, "start_building", classmethod(build))
     (s, g), = _queries(d, 1, seed=4)
     first = planner.plan(s, g)
-    assert first.success and order == ["sampled", "build"]
+    assert first.success and first.stats.get("roadmap", "sampled") == first_answer and order == [first_answer, "build"]
     assert MapRoadmap.join_builds(30.0) and MapRoadmap.ready(d) is not None
     second = planner.plan(s, g)
-    assert second.success and second.stats["roadmap"] == "map" and order == ["sampled", "build"]
+    assert second.success and second.stats["roadmap"] == "map" and order == [first_answer, "build"]
 
 
 def test_coarse_levels_out_of_range_is_refused():

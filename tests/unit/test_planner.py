@@ -302,7 +302,8 @@ def test_warm_up_builds_the_worlds_one_time_state():
         def warm_up(self, domain):
             warmed.append(domain)
 
-    planner = Planner(d, Recording(), PlannerConfig(num_samples=300))
+    # cold_grid_max_cells 0: the query below is answered by the sampled roadmap (not the cold grid search)
+    planner = Planner(d, Recording(), PlannerConfig(num_samples=300, cold_grid_max_cells=0))
     assert d._labels is None and len(planner.world.graphs.entries) == 0
     planner.warm_up()
     assert d._labels is not None  # free-space components, for same_component

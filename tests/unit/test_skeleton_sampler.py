@@ -73,7 +73,8 @@ def test_roadmap_edges_are_valid_and_connect_the_free_space():
 def test_planner_with_skeleton_sampler_solves_small_mazes_near_the_grid_optimum(corridor):
     d = mg.maze(128, corridor=corridor, seed=3).domain(robot_radius=0.3)
     s = SkeletonSampler()
-    cfg = replace(PlannerConfig(timeout=2.0, shortcut=True), **s.planner_overrides(d))
+    # cold_grid_max_cells 0: the sampler's roadmap answers the first query, not the cold grid search
+    cfg = replace(PlannerConfig(timeout=2.0, shortcut=True, cold_grid_max_cells=0), **s.planner_overrides(d))
     planner = Planner(d, s, cfg)
     for start, goal in bench_maps.feasible_queries(d, 4, seed=corridor):
         res = planner.plan(start, goal)
@@ -86,16 +87,18 @@ def test_planner_with_skeleton_sampler_solves_small_mazes_near_the_grid_optimum(
 def test_sampled_roadmap_fails_where_the_default_map_roadmap_succeeds():
     """The issue's symptom at a small size: the sampled roadmap (the earlier default) times out on a
     2-cell maze; the planner's default (roadmap "map") answers, with a valid, near-optimal path, and
-    so does "auto" (sampled first, then the map roadmap)."""
+    so does "auto" (sampled first, then the map roadmap). The default's first query on the map is
+    the cold grid search's (valid, within 1.10 of the optimum); without it the map roadmap's."""
     d = mg.maze(128, corridor=2, seed=3).domain(robot_radius=0.3)
     start, goal = [1.5, 1.5], [125.5, 125.5]
     assert not Planner(d, None, PlannerConfig(timeout=0.5, roadmap="sampled")).plan(start, goal).success
     optimum = grid_shortest_path(d, np.array(start), np.array(goal)).cost
-    for mode in ("map", "auto"):
-        res = Planner(d, None, PlannerConfig(timeout=0.5, roadmap=mode)).plan(start, goal)
-        assert res.success and res.stats["roadmap"] == "map", (mode, res.error_msg)
+    for changes, answer, bound in (({}, "grid", 1.10), ({"cold_grid_max_cells": 0}, "map", 1.05),
+                                   ({"roadmap": "auto"}, "map", 1.05)):
+        res = Planner(d, None, PlannerConfig(timeout=0.5, **changes)).plan(start, goal)
+        assert res.success and res.stats["roadmap"] == answer, (changes, res.error_msg)
         assert d.edges_valid(res.path[:-1], res.path[1:]).all()
-        assert res.cost <= 1.05 * optimum and res.planning_time_s < 0.5
+        assert res.cost <= bound * optimum and res.planning_time_s < 0.5
 
 
 @pytest.mark.parametrize("m", [mg.maze(128, corridor=2, seed=1), mg.maze(128, corridor=8, seed=1),
