@@ -13,6 +13,11 @@ One query:
      sequence) and search again, until a path is found or the budget runs out. The paper's fixed
      roadmap is not complete; this makes the planner resolution-complete in the limit;
   5. optional shortcutting of the path against the domain.
+
+Roadmap "map" (occupancy grids): the map's skeleton roadmap answers once it is built; a query
+before that (the first on a new map: a cold query) on a map of at most ``cold_grid_max_cells``
+cells is answered by a grid search on the inflated grid (``search.grid_search.cold_grid_path``),
+shortcut and checked by the domain's exact edge test; otherwise, or if that fails, steps 2-5.
 """
 from __future__ import annotations
 
@@ -38,10 +43,13 @@ from lego_core.search.lazysp import SELECTORS, lazy_shortest_path
 
 #: PlannerConfig.roadmap values.
 ROADMAPS = ("auto", "sampled", "map")
-#: Default PlannerConfig.cold_grid_max_cells: the grid search's time grows with the cells it
-#: explores (its search object over the whole grid is built on the first query), the sampled
-#: roadmap's much less; measured in docs/measurements.md, "Cold query (session 5)".
-COLD_GRID_MAX_CELLS = 1_000_000
+#: Default PlannerConfig.cold_grid_max_cells: maps up to 2000 x 2000 cells. The grid search's time
+#: grows with the cells it explores, the sampled roadmap's much less, but on the sizes measured
+#: the grid search won everywhere: held-out 200 x 200 maps, the 600 x 300 depot, and 2000 x 2000
+#: generated maps, where it answered 10 of 10 cold queries (1.3 s median) and the sampled roadmap
+#: 2 of 10 within the 2 s budget. Larger maps (not measured) keep the sampled roadmap.
+#: docs/measurements.md, "Cold query (session 5)".
+COLD_GRID_MAX_CELLS = 4_000_000
 
 
 @dataclass(frozen=True)
@@ -96,8 +104,8 @@ class PlannerConfig(ConfigMixin):
     #: ~4x at the same path cost (docs/measurements.md, "Time vs cost benchmarks"). 1.0: the paper.
     learned_radius_scale: float = 1.0
     #: The cold query (roadmap "map", the map roadmap not built yet) on a map of at most this many
-    #: cells is answered by an early-exit grid search on the inflated grid, shortcut against the
-    #: domain (search.grid_search.early_exit_grid_path; stats["roadmap"] "grid", reported as
+    #: cells is answered by a grid search on the inflated grid, shortcut against the domain
+    #: (search.grid_search.cold_grid_path; stats["roadmap"] "grid", reported as
     #: "grid_search"), instead of the sampled roadmap, whose LazySP edge checks on a fresh roadmap
     #: cost more; larger maps, and any grid answer the exact edge test rejects, go to the sampled
     #: roadmap. 0: never. COLD_GRID_MAX_CELLS says why the default is what it is.
@@ -263,8 +271,9 @@ class Planner:
     def cold_grid_applies(self) -> bool:
         """Whether a query now would be answered by the cold grid search: roadmap "map" on a map
         whose map roadmap is not built yet, with at most ``cold_grid_max_cells`` cells."""
-        return (self._map_roadmap_mode() == "map" and 0 < self.domain.grid.blocked.size <= self.config.cold_grid_max_cells
-                and MapRoadmap.ready(self.domain) is None)
+        if self._map_roadmap_mode() != "map":
+            return False
+        return self.domain.grid.blocked.size <= self.config.cold_grid_max_cells and MapRoadmap.ready(self.domain) is None
 
     def _plan_on_grid(self, start, goal, t0, stats) -> PlanResult | None:
         """The cold grid search's answer (shortcut as configured), or None when it has none or the

@@ -58,7 +58,8 @@ def main(argv=None) -> int:
              lambda s: mg.cave(args.size, seed=s, resolution=res),
              lambda s: mg.cluttered_hall(args.size, obstacles=40, max_extent=15, seed=s, resolution=res)]
     grid_cells = {} if args.cold_grid_max_cells is None else {"cold_grid_max_cells": args.cold_grid_max_cells}
-    ours = {"map (default)": grid_cells, "map, no cold grid": {"cold_grid_max_cells": 0}, "sampled": {"roadmap": "sampled"}}
+    ours = {"map (default)": grid_cells, "map, no cold grid": {"cold_grid_max_cells": 0},
+            "sampled": {"roadmap": "sampled"}}
     rows = {name: [] for name in ours}
     if not args.no_rrt:
         rows.update({"rrtconnect exact": [], "rrtconnect grid": []})

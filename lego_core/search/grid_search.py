@@ -241,8 +241,8 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
 
 def cold_grid_path(domain, start, goal) -> GridPath:
     """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
-    the straight segment when the domain's edge test accepts it (``cells`` empty for both), else ``corridor_grid_path``, else
-    ``early_exit_grid_path``; the last one's failure when all fail."""
+    the straight segment when the domain's edge test accepts it (``cells`` empty for both), else
+    ``corridor_grid_path``, else ``early_exit_grid_path``; the last one's failure when all fail."""
     pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
     if np.array_equal(pts[0], pts[1]) and not domain.grid.points_blocked(pts[:1])[0]:
         return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))

@@ -128,8 +128,9 @@ def test_rejected_map_keeps_the_previous_one(node):
 def test_maze_is_solved_by_the_default_map_roadmap(node):
     """A 256 x 256 maze of 2-cell corridors (0.05 m cells, robot radius 0.2 m: 4-cell walls), where the
     sampled roadmap times out: with the default roadmap "map" every feasible query succeeds, valid on
-    the map and within 1.05 of the grid optimum, once the node has built the map roadmap (and the
-    first query, sent at once, waits for that build within its timeout)."""
+    the map: within 1.05 of the grid optimum from the map roadmap; a query sent while the node still
+    builds it (the first, sent at once) gets the cold grid search's answer ("grid_search", within
+    1.15), and once the build is done the map roadmap answers."""
     from lego_core.domains import map_generators as mg
     from lego_core.domains.occupancy import OccupancyGridDomain
     from lego_core.search.grid_search import grid_shortest_path
@@ -147,13 +148,20 @@ def test_maze_is_solved_by_the_default_map_roadmap(node):
         if np.linalg.norm(s - g) > 3.0 and domain.same_component(s, g):
             queries.append((s, g))
     seq = publish(h, data, stamp_sec=400)
-    for i, (s, g) in enumerate(queries):
+
+    def ask(i, s, g, answers):
         resp = h.session.call(h.plan_path, request(s, g, timeout=10.0), timeout=60.0)
         assert resp.error_code == 0, (i, resp.error_code, resp.error_msg)
-        assert resp.stats.map_seq == seq and resp.stats.sampler == "map_roadmap"
+        assert resp.stats.map_seq == seq and resp.stats.sampler in answers, resp.stats.sampler
         pts = check_path_msg(resp.path, judge, s, g)
         optimum = grid_shortest_path(domain, np.asarray(s), np.asarray(g)).cost
-        assert resp.stats.path_cost <= 1.05 * optimum, (i, resp.stats.path_cost, optimum)
+        bound = 1.05 if resp.stats.sampler == "map_roadmap" else 1.15
+        assert resp.stats.path_cost <= bound * optimum, (i, resp.stats.sampler, resp.stats.path_cost, optimum)
         assert len(pts) >= 2
+
+    for i, (s, g) in enumerate(queries):
+        ask(i, s, g, ("map_roadmap", "grid_search"))
     wait_log(h.log, rf"map #{seq}: map roadmap ready", timeout=10.0)
+    for i, (s, g) in enumerate(queries[:2]):
+        ask(i, s, g, ("map_roadmap",))
     assert "Traceback" not in read_log(h.log)
