@@ -1,6 +1,7 @@
 """lego-dataset: generate a training dataset (target nodes X, conditions y) for the CVAE.
 
   lego-dataset --domain 2d --gap small --worlds 20 --problems 20 --scheme lego --out data/small.npz --workers 2
+  lego-dataset --worlds 20 --scheme lego,sp,bottleneck,diverse --out 'data/{scheme}_small.npz'  # one run, 4 files
   lego-dataset --maps maps/depot.yaml --problems 200 --scheme lego --robot-radius 0.2 --out data/depot.npz
   lego-dataset --gap small --png fig.png                     # picture: every scheme on world 0
   lego-dataset --info data/small.npz                         # load, validate and summarize a dataset
@@ -9,7 +10,10 @@
 
 Defaults come from config/dataset.yaml (or --config FILE); flags override them. Finished tasks are
 kept as shards in OUT.shards/ (removed once OUT is written, unless --keep-shards); --resume runs
-only the missing ones. Exit codes: 0 done, 1 nothing usable was generated or a task failed (its
+only the missing ones. Several schemes (--scheme a,b,...) share one pass over the problems (each is
+drawn and solved once; the diverse path set serves both diverse and lego); --out then names the files
+with {scheme}, each file the same bytes as a run of that scheme alone, and the shards of the run are
+in OUT.shards/ with {scheme} replaced by a+b+.... Exit codes: 0 done, 1 nothing usable was generated or a task failed (its
 world seed is printed; the shards stay), 2 bad arguments / config / map / dataset / shard
 directory, 130 interrupted (Ctrl-C; the engine's jobs are stopped, the shards stay, no OUT file).
 """
@@ -42,7 +46,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--gap", choices=["large", "medium", "small", "mixed"], help="2d gap class")
     p.add_argument("--worlds", type=int, help="number of 2d worlds")
     p.add_argument("--problems", type=int, help="problems per world (per map)")
-    p.add_argument("--scheme", choices=sorted(SCHEMES), help="extraction scheme")
+    p.add_argument("--scheme", type=scheme_list, metavar="|".join(sorted(SCHEMES)),
+                   help="extraction scheme, or a comma list of them (one run, one dataset each; --out holds {scheme})")
     p.add_argument("--maps", type=Path, nargs="+", help="map_server YAML files: one world each (implies --domain map)")
     p.add_argument("--robot-radius", type=float, help="maps: metres of obstacle inflation")
     p.add_argument("--occupied-threshold", type=int, help="maps: cells >= this are obstacles (0..100)")
@@ -88,6 +93,31 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def scheme_list(text: str) -> list[str]:
+    """``--scheme``: one scheme name or a comma list of distinct ones."""
+    names = [x.strip() for x in text.split(",") if x.strip()]
+    unknown = [x for x in names if x not in SCHEMES]
+    if not names or unknown:
+        raise argparse.ArgumentTypeError(f"unknown scheme(s) {unknown or [text]}; choose from {sorted(SCHEMES)}")
+    if len(set(names)) != len(names):
+        raise argparse.ArgumentTypeError(f"a scheme is named twice in {text!r}")
+    return names
+
+
+#: The placeholder of --out for the scheme's name (several schemes: one file each).
+SCHEME_FIELD = "{scheme}"
+
+
+def output_paths(out: Path, schemes: list[str]) -> tuple[dict[str, Path], Path]:
+    """(scheme -> dataset file, the run's shard directory) for ``--out`` and the schemes."""
+    text = str(out)
+    if len(schemes) > 1 and SCHEME_FIELD not in text:
+        raise ValueError(f"--scheme {','.join(schemes)} writes one dataset per scheme: put {SCHEME_FIELD} in --out "
+                         f"(e.g. data/{SCHEME_FIELD}_2d.npz)")
+    outs = {s: Path(text.replace(SCHEME_FIELD, s)) for s in schemes}
+    return outs, shard_dir_for(text.replace(SCHEME_FIELD, "+".join(schemes)))
+
+
 def config_from_args(args):
     from lego_core.data.generate import load_config
 
@@ -97,7 +127,7 @@ def config_from_args(args):
             raise ValueError("--maps gives map worlds; drop --domain 2d (or use --domain map)")
         domain = "map"
     overrides = {"domain": domain, "family": args.family, "gap": args.gap, "worlds": args.worlds,
-                 "problems": args.problems, "scheme": args.scheme,
+                 "problems": args.problems, "scheme": args.scheme[0] if args.scheme else None,
                  "maps": [str(m) for m in args.maps] if args.maps else None,
                  "robot_radius": args.robot_radius, "occupied_threshold": args.occupied_threshold,
                  "allow_unknown": args.allow_unknown, "dense_nodes": args.dense_nodes,
@@ -170,9 +200,16 @@ def _main(argv=None) -> int:
         print(f"lego-dataset: {exc}", file=sys.stderr)
         return 2
     from lego_core.data.engines import make_engine
-    from lego_core.data.generate import generate_dataset, scheme_examples
+    from lego_core.data.generate import generate_datasets, scheme_examples
 
-    shards = shard_dir_for(args.out) if args.out else None
+    schemes = args.scheme or [cfg.scheme]
+    outs, shards = {}, None
+    if args.out:
+        try:
+            outs, shards = output_paths(args.out, schemes)
+        except ValueError as exc:
+            print(f"lego-dataset: {exc}", file=sys.stderr)
+            return 2
     try:
         if args.png:
             from lego_core.viz import save_schemes_png
@@ -184,21 +221,25 @@ def _main(argv=None) -> int:
         if args.out:
             engine = make_engine(args.engine, args.ray_address)
             try:
-                ds = generate_dataset(cfg, workers=args.workers, progress=not args.quiet, engine=engine,
-                                      shards=shards, resume=args.resume, max_retries=args.max_retries)
+                datasets = generate_datasets(cfg, schemes, workers=args.workers, progress=not args.quiet,
+                                             engine=engine, shards=shards, resume=args.resume,
+                                             max_retries=args.max_retries)
             except KeyboardInterrupt:
                 raise _Interrupted(shards) from None
-            if ds.num_problems == 0:
+            if any(ds.num_problems == 0 for ds in datasets.values()):
                 print("lego-dataset: no problem could be generated (see --max-attempts / the worlds)", file=sys.stderr)
                 return 1
-            save_dataset(args.out, ds)
+            for scheme, ds in datasets.items():
+                save_dataset(outs[scheme], ds)
             if not args.keep_shards:
                 shutil.rmtree(shards, ignore_errors=True)
-            t = ds.timing
+            t = next(iter(datasets.values())).timing
             resumed = f", {t['tasks_resumed']} of {t['tasks']} tasks from shards" if t["tasks_resumed"] else ""
             startup = f" ({t['engine_startup_s']:.1f} s of it starting Ray)" if t["engine_startup_s"] else ""
-            print(f"{ds.summary()}\nwrote {args.out} in {t['wall_time_s']:.1f} s{startup} on the {t['engine']} engine "
-                  f"with {args.workers} worker(s){resumed}")
+            for scheme, ds in datasets.items():
+                print(f"{ds.summary()}\nwrote {outs[scheme]}")
+            print(f"in {t['wall_time_s']:.1f} s{startup} on the {t['engine']} engine with {args.workers} worker(s)"
+                  f"{resumed}")
     except TaskFailed as exc:
         print(f"lego-dataset: {exc}; {_kept(shards)}", file=sys.stderr)
         return 1

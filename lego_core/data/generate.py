@@ -6,7 +6,8 @@ reuses, per process) its world's graphs, draws its problems from their own seeds
 their targets. An engine (``lego_core.data.engines``: a local process pool or Ray) runs the tasks,
 finished ones may be kept as shards (``lego_core.data.shards``) to resume a run, and results are
 ordered by (world, problem), so the dataset is identical for any engine, number of workers or
-resumption with the same seed.
+resumption with the same seed. ``generate_datasets`` makes the datasets of several schemes from one
+pass over the problems (each drawn, prepared and solved once), each equal to its single-scheme run.
 """
 from __future__ import annotations
 
@@ -29,7 +30,7 @@ from lego_core.data.problems import (WorldGraphs, WorldSpec, map_world_spec, pro
                                      world_graphs, world_seed)
 from lego_core.domains.point2d import FAMILIES, GAP_WIDTHS
 from lego_core.domains.registry import domain_entry
-from lego_core.extraction import SCHEMES, ExtractionConfig, get_scheme, prepare
+from lego_core.extraction import SCHEMES, ExtractionConfig, get_scheme, lego, prepare
 from lego_core.graphs.roadmap import VALID
 
 #: The repository's default configuration (absent in a non-editable install: dataclass defaults).
@@ -158,33 +159,72 @@ def solve_problem(wg: WorldGraphs, cfg: DatasetConfig, world_index: int, problem
     return problem, result, attempts
 
 
-def run_task(cfg_dict: dict, spec: WorldSpec, problem_indices: list[int]) -> dict:
-    """One work unit: problems ``problem_indices`` of world ``spec``. Returns plain arrays/dicts."""
-    cfg = DatasetConfig.from_dict(cfg_dict)
+def extract_schemes(graphs, schemes, config: ExtractionConfig) -> dict:
+    """Scheme name -> ExtractionResult of one problem's graphs, for every scheme in ``schemes``.
+
+    Each result equals ``get_scheme(name).extract_graphs(graphs, config)``. The diverse path set
+    (Algorithm 2 on the dense graph: ~0.65 s of the ~0.7 s a 2D problem costs, against ~0.01 s for
+    sp or bottleneck; docs/measurements.md) is computed once when both "diverse" and "lego" are
+    asked for: LEGO is given the diverse scheme's paths."""
+    results = {s: get_scheme(s).extract_graphs(graphs, config) for s in schemes if s != "lego"}
+    if "lego" in schemes:
+        shared = None
+        if "diverse" in results:
+            d = results["diverse"]
+            stats = {k: v for k, v in d.stats.items() if k not in ("time_s", "path_costs")}
+            shared = (list(zip(d.stats["path_costs"], d.diverse_paths)), stats)
+        results["lego"] = lego.extract_graphs(graphs, config, diverse=shared)
+    return {s: results[s] for s in schemes}
+
+
+def _problem_row(d, problem, res, attempts: int, scheme: str, world: int, index: int, condition,
+                 time_s: float) -> dict:
+    return {"world": world, "index": index, "ok": True, "attempts": attempts,
+            "start": problem.start, "goal": problem.goal, "condition": condition,
+            "targets": d.normalize(res.nodes).astype(np.float32).reshape(-1, d.dim),
+            "dense_cost": float(res.dense_cost), "time_s": time_s,
+            "extract_time_s": float(res.stats.get("time_s", 0.0)),
+            "diverse_time_s": float(res.stats.get("diverse_time_s", res.stats.get("time_s", 0.0)
+                                                  if scheme == "diverse" else 0.0)),
+            "yen_time_s": float(res.stats.get("yen_time_s", res.stats.get("diverse", {}).get("yen_time_s", 0.0))),
+            "num_diverse": len(res.diverse_paths)}
+
+
+def run_schemes_task(common: dict, spec: WorldSpec, problem_indices: list[int]) -> dict:
+    """One work unit for several schemes: ``common`` = {"config": a DatasetConfig dict, "schemes":
+    [names]}. Each problem is drawn and prepared once and extracted by every scheme
+    (``extract_schemes``). Returns {"schemes": {name: what ``run_task`` returns for that scheme}}."""
+    cfg = DatasetConfig.from_dict(common["config"])
+    schemes = list(common["schemes"])
     t0 = time.perf_counter()
     wg = build_world(spec, cfg)
     t_graph = time.perf_counter() - t0
-    out = []
+    d = wg.domain
+    out: dict[str, list] = {s: [] for s in schemes}
     for j in problem_indices:
         tp = time.perf_counter()
-        problem, res, attempts = solve_problem(wg, cfg, spec.index, j)
+        problem, attempts = sample_problem(wg, problem_rng(cfg.seed, spec.index, j), cfg.max_attempts)
         if problem is None:
-            out.append({"world": spec.index, "index": j, "ok": False, "attempts": attempts})
+            for s in schemes:
+                out[s].append({"world": spec.index, "index": j, "ok": False, "attempts": attempts})
             continue
-        d = wg.domain
-        out.append({"world": spec.index, "index": j, "ok": True, "attempts": attempts,
-                    "start": problem.start, "goal": problem.goal,
-                    "condition": d.condition(problem.start, problem.goal),
-                    "targets": d.normalize(res.nodes).astype(np.float32).reshape(-1, d.dim),
-                    "dense_cost": float(res.dense_cost), "time_s": time.perf_counter() - tp,
-                    "extract_time_s": float(res.stats.get("time_s", 0.0)),
-                    "diverse_time_s": float(res.stats.get("diverse_time_s", res.stats.get("time_s", 0.0)
-                                                          if cfg.scheme == "diverse" else 0.0)),
-                    "yen_time_s": float(res.stats.get("yen_time_s", res.stats.get("diverse", {}).get("yen_time_s", 0.0))),
-                    "num_diverse": len(res.diverse_paths)})
-    return {"world": spec.index, "problems": out, "graph_time_s": t_graph,
-            "dense_vertices": wg.dense.num_vertices, "dense_edges": int((wg.dense.status == VALID).sum()),
-            "sparse_vertices": wg.sparse.num_vertices, "radius": wg.radius}
+        graphs = prepare(problem, wg.dense, wg.sparse)
+        condition = d.condition(problem.start, problem.goal)
+        t_common = time.perf_counter() - tp
+        for s, res in extract_schemes(graphs, schemes, cfg.extraction).items():
+            out[s].append(_problem_row(d, problem, res, attempts, s, spec.index, j, condition,
+                                       t_common + float(res.stats.get("time_s", 0.0))))
+    info = {"graph_time_s": t_graph, "dense_vertices": wg.dense.num_vertices,
+            "dense_edges": int((wg.dense.status == VALID).sum()), "sparse_vertices": wg.sparse.num_vertices,
+            "radius": wg.radius}
+    return {"schemes": {s: {"world": spec.index, "problems": out[s], **info} for s in schemes}}
+
+
+def run_task(cfg_dict: dict, spec: WorldSpec, problem_indices: list[int]) -> dict:
+    """One work unit of ``cfg_dict``'s one scheme: problems ``problem_indices`` of world ``spec``.
+    Returns plain arrays/dicts (a shard's content)."""
+    scheme = DatasetConfig.from_dict(cfg_dict).scheme
+    return run_schemes_task({"config": cfg_dict, "schemes": [scheme]}, spec, problem_indices)["schemes"][scheme]
 
 
 def make_tasks(cfg: DatasetConfig, specs: list[WorldSpec]) -> list[Task]:
@@ -222,22 +262,56 @@ def generate_dataset(cfg: DatasetConfig, workers: int = 1, progress: bool = True
     ``resume`` the tasks already there are not run again. The dataset does not depend on the
     engine, the workers or on resuming. A failing task raises ``TaskFailed`` (shards written so
     far stay); Ctrl-C stops the engine's jobs and re-raises KeyboardInterrupt."""
+    return generate_datasets(cfg, (cfg.scheme,), workers, progress, engine, shards, resume, max_retries)[cfg.scheme]
+
+
+def scheme_config(cfg: DatasetConfig, scheme: str) -> DatasetConfig:
+    """``cfg`` for one scheme (what that scheme's dataset file records)."""
+    return cfg if cfg.scheme == scheme else cfg.with_overrides({"scheme": scheme})
+
+
+def generate_datasets(cfg: DatasetConfig, schemes, workers: int = 1, progress: bool = True, engine="local",
+                      shards: str | Path | None = None, resume: bool = False,
+                      max_retries: int = 2) -> dict[str, Dataset]:
+    """Scheme name -> the dataset of ``cfg`` with that scheme, from one run over the problems.
+
+    Each problem is drawn, prepared and solved once for all ``schemes`` (``run_schemes_task``), so
+    every dataset equals the one ``generate_dataset`` makes with ``scheme_config(cfg, name)`` (same
+    bytes once saved). ``cfg.scheme`` is not used unless it is among ``schemes``. With one scheme
+    the tasks and shards are ``generate_dataset``'s; with several, a shard holds every scheme's
+    result of its task and the manifest lists the schemes (so ``resume`` refuses another set).
+    The other arguments are ``generate_dataset``'s."""
     from tqdm import tqdm
 
+    schemes = tuple(schemes)
+    if not schemes:
+        raise ValueError("no extraction scheme given")
+    unknown = [s for s in schemes if s not in SCHEMES]
+    if unknown:
+        raise ValueError(f"unknown scheme(s) {unknown}; choose from {sorted(SCHEMES)}")
+    if len(set(schemes)) != len(schemes):
+        raise ValueError(f"a scheme is named twice in {list(schemes)}")
     if workers < 1:
         raise ValueError(f"workers must be >= 1, got {workers}")
     if max_retries < 0:
         raise ValueError(f"max_retries must be >= 0, got {max_retries}")
+    configs = {s: scheme_config(cfg, s) for s in schemes}
+    if len(schemes) == 1:
+        fn, common = run_task, configs[schemes[0]].to_dict()
+        manifest_config, by_scheme = common, (lambda result: {schemes[0]: result})
+    else:
+        fn, common = run_schemes_task, {"config": cfg.to_dict(), "schemes": list(schemes)}
+        manifest_config, by_scheme = {**cfg.to_dict(), "scheme": list(schemes)}, (lambda result: result["schemes"])
     engine = make_engine(engine) if isinstance(engine, str) else engine
     t0 = time.perf_counter()
     specs = world_specs(cfg)
     tasks = make_tasks(cfg, specs)
-    store = (open_shards(shards, cfg.to_dict(), [s.to_dict() for s in specs], tasks, resume)
+    store = (open_shards(shards, manifest_config, [s.to_dict() for s in specs], tasks, resume)
              if shards is not None else None)
     results = {t: store.read(t) for t in store.finished()} if store is not None else {}
     todo = [t for t in tasks if t.id not in results]
     bar = tqdm(total=sum(len(t.problems) for t in tasks), initial=sum(len(t.problems) for t in tasks if t.id in results),
-               unit="problem", desc=f"lego-dataset {cfg.scheme} ({engine.name})", disable=not progress,
+               unit="problem", desc=f"lego-dataset {'+'.join(schemes)} ({engine.name})", disable=not progress,
                dynamic_ncols=True, postfix="- problems/s",
                bar_format="{desc}: {percentage:3.0f}%|{bar}| {n_fmt}/{total_fmt} [{elapsed}<{remaining}{postfix}]")
     solved = 0  # problems solved by this run (not read from shards), for the rate
@@ -253,14 +327,17 @@ def generate_dataset(cfg: DatasetConfig, workers: int = 1, progress: bool = True
 
     try:
         if todo:  # (a run resumed from complete shards starts no engine)
-            engine.run(run_task, cfg.to_dict(), todo, on_done, workers=workers, max_retries=max_retries)
+            engine.run(fn, common, todo, on_done, workers=workers, max_retries=max_retries)
     finally:
         bar.close()
-    ds = assemble(cfg, specs, [results[t.id] for t in tasks])
-    ds.timing.update({"wall_time_s": time.perf_counter() - t0, "engine": engine.name,
-                      "engine_startup_s": float(getattr(engine, "startup_s", 0.0)), "workers": workers,
-                      "tasks": len(tasks), "tasks_resumed": len(tasks) - len(todo)})
-    return ds
+    out = {}
+    for s in schemes:
+        ds = assemble(configs[s], specs, [by_scheme(results[t.id])[s] for t in tasks])
+        ds.timing.update({"wall_time_s": time.perf_counter() - t0, "engine": engine.name,
+                          "engine_startup_s": float(getattr(engine, "startup_s", 0.0)), "workers": workers,
+                          "tasks": len(tasks), "tasks_resumed": len(tasks) - len(todo), "schemes": list(schemes)})
+        out[s] = ds
+    return out
 
 
 def assemble(cfg: DatasetConfig, specs: list[WorldSpec], results: list[dict]) -> Dataset:
@@ -344,5 +421,6 @@ def scheme_examples(cfg: DatasetConfig, world_index: int = 0, problem_indices=(0
     return wg, examples, description
 
 
-__all__ = ["DatasetConfig", "load_config", "generate_dataset", "world_specs", "build_world", "solve_problem",
+__all__ = ["DatasetConfig", "load_config", "generate_dataset", "generate_datasets", "scheme_config", "world_specs",
+           "build_world", "solve_problem", "extract_schemes", "run_task", "run_schemes_task",
            "scheme_examples", "SchemeExample", "DEFAULT_CONFIG_PATH"]

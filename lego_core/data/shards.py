@@ -3,7 +3,8 @@
 A shard directory (``lego-dataset --out D.npz`` uses ``D.npz.shards/``) holds
 
   manifest.json        format, version, the run's config, its worlds (seeds / map sha256s) and tasks
-  task-000012.json     the result of task 12 (``run_task``'s dict, arrays as lists)
+  task-000012.json     the result of task 12 (``run_task``'s dict, arrays as lists; a run of several
+                       schemes: {"schemes": {name: that dict}}, ``run_schemes_task``'s)
 
 Every file is written to a temporary name and renamed, so a killed run leaves only whole files.
 JSON keeps every float exactly (``repr`` round-trips), so a dataset merged from shards equals one
@@ -41,12 +42,16 @@ def _write_json_atomically(path: Path, data: dict) -> None:
 
 
 def _plain_result(result: dict) -> dict:
+    if "schemes" in result:  # a multi-scheme task (generate.run_schemes_task): one result per scheme
+        return {"schemes": {k: _plain_result(r) for k, r in result["schemes"].items()}}
     problems = [{k: (np.asarray(v).tolist() if k in _ARRAY_KEYS else v) for k, v in p.items()}
                 for p in result["problems"]]
     return {**result, "problems": problems}
 
 
 def _array_result(result: dict) -> dict:
+    if "schemes" in result:
+        return {"schemes": {k: _array_result(r) for k, r in result["schemes"].items()}}
     problems = []
     for p in result["problems"]:
         p = dict(p)

@@ -74,9 +74,13 @@ def invalidate_cheaper_paths(graphs: ProblemGraphs, vertex_mask: np.ndarray, edg
     return stats
 
 
-def extract_graphs(graphs: ProblemGraphs, config: ExtractionConfig) -> ExtractionResult:
+def extract_graphs(graphs: ProblemGraphs, config: ExtractionConfig,
+                   diverse: tuple[list[tuple[float, np.ndarray]], dict] | None = None) -> ExtractionResult:
+    """LEGO's result on one problem. ``diverse``: Algorithm 2's ``diverse_path_set(graphs, config)``
+    when the caller already has it (a multi-scheme dataset run shares it with the diverse scheme:
+    it is most of the cost); None computes it."""
     t0 = time.perf_counter()
-    paths, dstats = diverse_path_set(graphs, config)
+    paths, dstats = diverse if diverse is not None else diverse_path_set(graphs, config)
     t_div = time.perf_counter() - t0
     paths = sorted(paths, key=lambda cp: cp[0])
     vm = graphs.sparse_vertices
