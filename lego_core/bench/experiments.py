@@ -1,9 +1,14 @@
 """The paper's 2D experiments: success, cost and timing of each sampler on unseen test worlds.
 
 Protocol (choices written down where the paper leaves them open):
-  * test worlds: ``world_seed(TEST_SEED_BASE + seed, i)``; every seed that also appears among the
-    training worlds recorded in the shipped models' provenance is skipped, so test worlds are never
-    training worlds (checked, and reported as ``test_worlds_disjoint``);
+  * test worlds (``split`` "test", the default): ``world_seed(TEST_SEED_BASE + seed, i)``; every
+    seed that also appears among the training worlds recorded in the models' provenance is
+    skipped, so test worlds are never training worlds (checked, and reported as
+    ``test_worlds_disjoint``);
+  * validation worlds (``split`` "val"): ``world_seed(VAL_SEED_BASE + seed, i)``, skipping the
+    training seeds as above *and* the seeds of the test split's first ``SPLIT_MAX_WORLDS`` worlds
+    (the most a split may use), so a choice made on them (the KL weight, the learned spacing:
+    models/README.md) never looks at a test world (reported as ``disjoint_from_test``);
   * problems: ``problems_per_world`` per world, drawn like the training problems (free start and
     goal, straight segment blocked, connected by the 2000-node dense graph, whose shortest path
     cost normalizes the cost of each solution);
@@ -23,6 +28,7 @@ Protocol (choices written down where the paper leaves them open):
 """
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -44,6 +50,11 @@ from lego_core.samplers.thinning import WALL_WORLD_SPACING
 from lego_core.search import shortest_path
 
 TEST_SEED_BASE = 1_000_000
+VAL_SEED_BASE = 2_000_000
+#: split name -> seed base of its worlds and problems (world i of bench seed k: world_seed(base + k, i))
+SPLIT_SEED_BASES = {"test": TEST_SEED_BASE, "val": VAL_SEED_BASE}
+#: The most worlds a split draws (2000 x 5 problems per world); the validation split avoids the test split's.
+SPLIT_MAX_WORLDS = 2_000
 ANYTIME_SUFFIX = "+anytime"
 
 
@@ -82,8 +93,11 @@ class BenchConfig(ConfigMixin):
     model_paths: dict = field(default_factory=dict)  # sampler name -> checkpoint path overrides
     seed: int = 0
     sample_time_n: int = 200
+    split: str = "test"  # "test" (the tables) | "val" (worlds for choosing settings; see the module docstring)
 
     def validate(self) -> None:
+        if self.split not in SPLIT_SEED_BASES:
+            raise ValueError(f"unknown split {self.split!r}; choose from {sorted(SPLIT_SEED_BASES)}")
         self.samplers, self.peers = tuple(self.samplers), tuple(self.peers)
         self.model_paths = dict(self.model_paths or {})
         if not domain_entry(self.domain).generated:
@@ -151,8 +165,29 @@ def training_world_seeds(paths: list[Path], domain: str = "2d") -> set[int]:
     return seeds
 
 
+def split_world_seeds(split: str, seed: int, count: int | None = None) -> list[int]:
+    """The world seeds split ``split`` draws from (in order, before any is skipped), for bench seed
+    ``seed``: the first ``count`` (default SPLIT_MAX_WORLDS)."""
+    return list(_seeds(SPLIT_SEED_BASES[split] + seed, SPLIT_MAX_WORLDS if count is None else count))
+
+
+@functools.lru_cache(maxsize=8)
+def _seeds(base: int, count: int) -> tuple[int, ...]:
+    return tuple(world_seed(base, i) for i in range(count))
+
+
+def held_out_seeds(cfg: BenchConfig) -> set[int]:
+    """Seeds the split's worlds must avoid besides the training worlds: none for "test"; for "val",
+    every seed the test split may use (its first SPLIT_MAX_WORLDS worlds)."""
+    return set() if cfg.split == "test" else set(split_world_seeds("test", cfg.seed))
+
+
 def make_test_problems(cfg: BenchConfig, exclude_seeds: set[int], progress: bool = True) -> list[TestProblem]:
+    """``cfg.problems`` problems of ``cfg.split``'s worlds, skipping worlds whose seed is in
+    ``exclude_seeds`` (the training worlds) or ``held_out_seeds(cfg)``."""
     wc = domain_entry(cfg.domain).world_config(cfg.family, cfg.gap)
+    base = SPLIT_SEED_BASES[cfg.split] + cfg.seed
+    exclude_seeds = set(exclude_seeds) | held_out_seeds(cfg)
     out: list[TestProblem] = []
     bar = None
     if progress:
@@ -161,7 +196,9 @@ def make_test_problems(cfg: BenchConfig, exclude_seeds: set[int], progress: bool
         bar = tqdm(total=cfg.problems, desc="test problems", unit="problem", leave=False, dynamic_ncols=True)
     i = 0
     while len(out) < cfg.problems:
-        seed = world_seed(TEST_SEED_BASE + cfg.seed, i)
+        if i >= SPLIT_MAX_WORLDS:
+            raise ValueError(f"the {cfg.split} split holds at most {SPLIT_MAX_WORLDS} worlds; ask for fewer problems")
+        seed = world_seed(base, i)
         i += 1
         if seed in exclude_seeds:
             continue
@@ -171,7 +208,7 @@ def make_test_problems(cfg: BenchConfig, exclude_seeds: set[int], progress: bool
         for j in range(cfg.problems_per_world):
             if len(out) == cfg.problems:
                 break
-            problem, _ = sample_problem(wg, problem_rng(TEST_SEED_BASE + cfg.seed, i - 1, j))
+            problem, _ = sample_problem(wg, problem_rng(base, i - 1, j))
             if problem is None:
                 continue
             dense = wg.dense.copy()
@@ -288,10 +325,13 @@ def run_benchmark(cfg: BenchConfig, ratio_sweep: list[float] | None = None, prog
         for p in ratio_sweep or []:
             r = run_sampler_row(cfg, s, problems, ratio=p, progress=progress)
             sweep.append(r)
-    return {"domain": cfg.domain, "gap": cfg.gap, "family": cfg.family, "num_problems": len(problems),
+    seeds = {tp.world.seed for tp in problems}
+    return {"domain": cfg.domain, "gap": cfg.gap, "family": cfg.family, "split": cfg.split,
+            "num_problems": len(problems),
             "num_samples": cfg.num_samples, "rows": rows, "ratio_sweep": sweep,
             "config": {**cfg.to_dict(), "connection_radius": cfg.connection_radius()},
             "test_world_seeds": sorted({tp.world.seed for tp in problems}),
-            "test_worlds_disjoint": not ({tp.world.seed for tp in problems} & exclude),
+            "test_worlds_disjoint": not (seeds & exclude),
+            "disjoint_from_test": cfg.split == "test" or not (seeds & set(split_world_seeds("test", cfg.seed))),
             "training_worlds_known": len(exclude), "wall_time_s": time.perf_counter() - t0,
             "_problems": problems, "_firsts": firsts}

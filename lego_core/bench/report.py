@@ -57,11 +57,16 @@ def _render(head, rows, markdown):
     return [line, "-" * len(line)] + ["  ".join(c.ljust(w) for c, w in zip(r, widths)) for r in rows]
 
 
+#: split -> how a report names its problems
+SPLIT_WORDS = {"test": "test", "val": "validation"}
+
+
 def title(result: dict) -> str:
+    split = SPLIT_WORDS[result.get("split", "test")]
     if result.get("domain", "2d") != "2d":
-        return (f"{result['domain']} worlds: {result['num_problems']} test problems, {result['num_samples']} roadmap "
+        return (f"{result['domain']} worlds: {result['num_problems']} {split} problems, {result['num_samples']} roadmap "
                 f"nodes, r = {result['config']['connection_radius']:.3f}")
-    return (f"2D {result['family']} worlds, {result['gap']} gaps: {result['num_problems']} test problems, "
+    return (f"2D {result['family']} worlds, {result['gap']} gaps: {result['num_problems']} {split} problems, "
             f"{result['num_samples']} roadmap nodes, r = {result['config']['connection_radius']:.3f}")
 
 
@@ -84,7 +89,10 @@ def write_markdown(result: dict, path: Path, command: str) -> None:
               f"peers: within {result['config']['time_budget']} s). 95% CI: Wilson score interval. Normalized "
               f"cost: path cost / {result['config'].get('dense_nodes', 2000)}-node dense-graph cost, on solved problems. 200 samples: mean time to "
               "draw 200 valid samples. Plan: Planner.plan wall time (roadmap build + sampling + LazySP).",
-              f"Test worlds disjoint from the models' training worlds: {result['test_worlds_disjoint']}."]
+              f"{SPLIT_WORDS[result.get('split', 'test')].capitalize()} worlds disjoint from the models' training "
+              f"worlds: {result['test_worlds_disjoint']}."]
+    if result.get("split", "test") != "test":
+        lines.append(f"Validation worlds disjoint from the test split's worlds: {result['disjoint_from_test']}.")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines) + "\n")
 

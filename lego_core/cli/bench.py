@@ -51,6 +51,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models-dir", default=d.models_dir)
     p.add_argument("--model", action="append", default=[], metavar="NAME=PATH", help="checkpoint for a learned sampler")
     p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--split", choices=["test", "val"], default=d.split,
+                   help="test: the tables' worlds (default); val: validation worlds, disjoint from training and "
+                        "from test, for choosing settings (KL weight, --learned-spacing) without looking at test")
     p.add_argument("--workers", type=int, default=1, help="processes for the OMPL peers")
     p.add_argument("--json", type=Path)
     p.add_argument("--md", type=Path)
@@ -89,7 +92,7 @@ def main(argv=None) -> int:
                           dense_nodes=args.dense_nodes or domain["dense_nodes"], dense_radius=domain["dense_radius"],
                           learned_spacing=spacing, learned_candidates=args.learned_candidates,
                           time_budget=args.time_budget, anytime_rows=not args.no_anytime_rows, peers=peers,
-                          models_dir=args.models_dir, model_paths=models, seed=args.seed)
+                          models_dir=args.models_dir, model_paths=models, seed=args.seed, split=args.split)
     except ValueError as exc:
         print(f"lego-bench: {exc}", file=sys.stderr)
         return 2
@@ -109,8 +112,9 @@ def main(argv=None) -> int:
     if result["ratio_sweep"]:
         print("\nlearned ratio sweep")
         print("\n".join(sweep_lines(result)))
-    print(f"test worlds disjoint from training worlds: {result['test_worlds_disjoint']} "
-          f"({result['training_worlds_known']} training worlds known)")
+    print(f"{result['split']} worlds disjoint from training worlds: {result['test_worlds_disjoint']} "
+          f"({result['training_worlds_known']} training worlds known)"
+          + ("" if result["split"] == "test" else f"; from the test split's: {result['disjoint_from_test']}"))
     if args.json:
         write_json(result, args.json)
         print(f"wrote {args.json}")
