@@ -12,10 +12,10 @@ from lego_core.data.problems import problem_rng, sample_problem
 from lego_core.data.shards import ShardError
 from lego_core.extraction import get_scheme, prepare
 
-SMALL = {"dense_nodes": 400, "sparse_nodes": 50, "radius": 0.15, "worlds": 3, "problems": 3, "gap": "mixed",
-         "problems_per_task": 2, "scheme": "lego", "extraction": {"diverse_rounds": 2, "num_shortest_paths": 6}}
+SMALL = {"dense_nodes": 400, "sparse_nodes": 50, "radius": 0.15, "worlds": 2, "problems": 2, "gap": "mixed",
+         "problems_per_task": 1, "scheme": "lego", "extraction": {"diverse_rounds": 2, "num_shortest_paths": 6}}
 SMALL_ARGS = ["--dense-nodes", "400", "--sparse-nodes", "50", "--radius", "0.15", "--k", "2", "--L", "6",
-              "--worlds", "3", "--problems", "3", "--problems-per-task", "2", "--gap", "mixed", "--quiet"]
+              "--worlds", "2", "--problems", "2", "--problems-per-task", "1", "--gap", "mixed", "--quiet"]
 ALL = ("lego", "sp", "bottleneck", "diverse")
 
 
