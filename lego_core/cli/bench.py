@@ -71,6 +71,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--models-dir", default=d.models_dir)
     p.add_argument("--model", action="append", default=[], metavar="NAME=PATH", help="checkpoint for a learned sampler")
     p.add_argument("--seed", type=int, default=d.seed)
+    p.add_argument("--split", choices=["test", "val"], default=d.split,
+                   help="test: the tables' worlds (default); val: validation worlds, disjoint from training and "
+                        "from test, for choosing settings (KL weight, --learned-spacing) without looking at test")
     p.add_argument("--workers", type=int, default=1, help="processes for the OMPL peers")
     p.add_argument("--json", type=Path)
     p.add_argument("--md", type=Path)
@@ -132,7 +135,8 @@ def main(argv=None) -> int:
                           robot_radius=args.robot_radius if args.robot_radius is not None else domain["robot_radius"],
                           shortcut=domain["shortcut"],
                           learned_radius_scale=args.learned_radius_scale or domain["learned_radius_scale"],
-                          decoder_precision=args.decoder_precision or domain["decoder_precision"])
+                          decoder_precision=args.decoder_precision or domain["decoder_precision"],
+                          split=args.split)
         for g in gaps:
             replace(cfg, gap=g)  # validates each gap class
         if len(gaps) > 1 and not cfg.sizes:
@@ -160,8 +164,9 @@ def main(argv=None) -> int:
     if result["ratio_sweep"]:
         print("\nlearned ratio sweep")
         print("\n".join(sweep_lines(result)))
-    print(f"test worlds disjoint from training worlds: {result['test_worlds_disjoint']} "
-          f"({result['training_worlds_known']} training worlds known)")
+    print(f"{result['split']} worlds disjoint from training worlds: {result['test_worlds_disjoint']} "
+          f"({result['training_worlds_known']} training worlds known)"
+          + ("" if result["split"] == "test" else f"; from the test split's: {result['disjoint_from_test']}"))
     if args.json:
         write_json(result, args.json)
         print(f"wrote {args.json}")
