@@ -337,7 +337,7 @@ def run_benchmark(cfg: BenchConfig, ratio_sweep: list[float] | None = None, prog
     names = list(cfg.samplers)
     if cfg.anytime_rows:
         names += [s + ANYTIME_SUFFIX for s in learned if "+" not in s]
-    for name in names:
+    for name in dict.fromkeys(names):  # a row asked for by name and added as an anytime row runs once
         row = run_sampler_row(cfg, name, problems, progress=progress, keep_first=keep_first)
         if keep_first:
             firsts[name] = row.pop("_first_result")
