@@ -85,3 +85,14 @@ def test_default_sampler_list_leaves_out_learned_samplers_without_a_model(tmp_pa
     assert kept.samplers == ("halton", "sp", "gaussian")
     err = capsys.readouterr().err
     assert "no model for lego on 2d" in err and "no model for lego+anytime on 2d" in err and "sp " not in err
+
+
+def test_an_anytime_row_asked_for_by_name_runs_once(monkeypatch):
+    from lego_core.bench import experiments as ex
+
+    ran = []
+    monkeypatch.setattr(ex, "make_test_problems", lambda cfg, exclude, progress: [])
+    monkeypatch.setattr(ex, "run_sampler_row", lambda cfg, name, problems, **kw: ran.append(name) or {"sampler": name})
+    result = ex.run_benchmark(ex.BenchConfig(samplers=("halton", "lego", "lego+anytime")), progress=False)
+    assert ran == ["halton", "lego", "lego+anytime"]
+    assert [r["sampler"] for r in result["rows"]] == ran
