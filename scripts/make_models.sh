@@ -3,6 +3,7 @@
 #
 #   scripts/make_models.sh            # all of them (about 25 min on 2 cores)
 #   scripts/make_models.sh 2d         # only the unit-square wall-world models (lego, sp, bottleneck, diverse)
+#   scripts/make_models.sh 2d-val     # re-make the 2D recipe's choices on validation worlds (after "2d")
 #   scripts/make_models.sh depot      # only the depot map model used by the demo and the node
 #
 # Datasets go to data/ (not tracked); each checkpoint records the dataset's path, sha256 and config.
@@ -15,25 +16,57 @@ WORKERS="${WORKERS:-2}"
 what="${1:-all}"
 mkdir -p data models
 
+# The 2D recipe's choices (KL_2D chosen on lego-bench's validation split by "2d-val", see models/README.md).
+KL_2D=0.05
+declare -A EPOCHS_2D=([lego]=7 [sp]=5 [bottleneck]=15 [diverse]=2)
+declare -A PATIENCE_2D=([lego]=2 [sp]=2 [bottleneck]=3 [diverse]=1)
+
 if [ "$what" = all ] || [ "$what" = 2d ]; then
+  # 1000 training worlds (walls, all gap classes) x 2 problems: world diversity matters more than
+  # problems per world (100 worlds x 20 problems left the CVAE unable to locate gaps); lego-bench's
+  # test and validation worlds are disjoint from them. One run writes the four datasets: each problem
+  # is drawn and solved once and LEGO reuses the diverse path set (half the CPU of four runs,
+  # docs/measurements.md); the extraction is the paper's (config/dataset.yaml, issue 12).
+  $BIN/lego-dataset --domain 2d --family walls --gap mixed --worlds 1000 --problems 2 \
+    --scheme lego,sp,bottleneck,diverse --workers "$WORKERS" --seed 0 --out 'data/{scheme}_2d.npz'
   # Training recipe of the 2D models (each choice measured: lego_core/model/cvae.py, models/README.md):
   # the condition's occupancy grid at 32x32 (re-derived from the dataset's worlds; the gaps are
   # 0.015-0.045 wide, a 10x10 block is 0.1), read by a small CNN (--condition-encoder conv), KL
-  # weight 0.05, every row under the square's 8 symmetries (--augment auto -> d4). The step budget
-  # is about equal per model (~3-4k Adam steps of 256 rows): the epoch counts differ with the size
-  # of the dataset (LEGO 9.7k rows, SP 23k, diverse 62k, bottleneck 2.8k before the x8).
-  declare -A EPOCHS=([lego]=15 [sp]=5 [bottleneck]=15 [diverse]=2)
-  declare -A PATIENCE=([lego]=3 [sp]=2 [bottleneck]=3 [diverse]=1)
+  # weight $KL_2D (chosen on lego-bench's validation split: scripts/make_models.sh 2d-val), every row
+  # under the square's 8 symmetries (--augment auto -> d4). The step budget is about equal per model
+  # (~3-4k Adam steps of 256 rows): the epoch counts differ with the size of the dataset (rows before
+  # the x8: LEGO 16.2k, SP 23k, diverse 61.5k, bottleneck 5.1k; bottleneck gets fewer steps).
   for scheme in lego sp bottleneck diverse; do
-    # 1000 training worlds (walls, all gap classes) x 2 problems: world diversity matters more than
-    # problems per world (100 worlds x 20 problems left the CVAE unable to locate gaps); test worlds
-    # of lego-bench are disjoint.
-    $BIN/lego-dataset --domain 2d --family walls --gap mixed --worlds 1000 --problems 2 --scheme "$scheme" \
-      --workers "$WORKERS" --seed 0 --out "data/${scheme}_2d.npz"
     $BIN/lego-train --dataset "data/${scheme}_2d.npz" --out "models/${scheme}_2d.pt" --seed 0 --threads 1 \
-      --condition-grid 32 --condition-encoder conv --kl-weight 0.05 \
-      --epochs "${EPOCHS[$scheme]}" --patience "${PATIENCE[$scheme]}"
+      --condition-grid 32 --condition-encoder conv --kl-weight "$KL_2D" \
+      --epochs "${EPOCHS_2D[$scheme]}" --patience "${PATIENCE_2D[$scheme]}"
   done
+fi
+
+if [ "$what" = 2d-val ]; then
+  # How KL_2D and the learned spacing were chosen (models/README.md), never on lego-bench's test
+  # problems: LEGO trained at each KL weight, then every candidate x spacing on the validation split
+  # (scripts/choose_on_val.py: most solved problems over 3 x 100 problems, then the lower cost);
+  # then the other three models at the chosen weight, and the spacing over all four. Needs the
+  # datasets of "2d"; candidates go to data/models/, results to data/val/.
+  mkdir -p data/models data/val
+  VAL="--spacings 0,0.02,0.03,0.05 --gaps small,medium,large --problems 100"
+  for kl in 0.05 0.1 0.02; do
+    $BIN/lego-train --dataset data/lego_2d.npz --out "data/models/lego_kl$kl.pt" --seed 0 --threads 1 \
+      --condition-grid 32 --condition-encoder conv --kl-weight "$kl" --epochs "${EPOCHS_2D[lego]}" \
+      --patience "${PATIENCE_2D[lego]}"
+    $BIN/python scripts/choose_on_val.py --model "lego@$kl=data/models/lego_kl$kl.pt" $VAL --json "data/val/lego_kl$kl.json"
+  done
+  $BIN/python scripts/choose_on_val.py --merge data/val/lego_kl*.json
+  for scheme in sp bottleneck diverse; do
+    $BIN/lego-train --dataset "data/${scheme}_2d.npz" --out "data/models/${scheme}_kl$KL_2D.pt" --seed 0 --threads 1 \
+      --condition-grid 32 --condition-encoder conv --kl-weight "$KL_2D" --epochs "${EPOCHS_2D[$scheme]}" \
+      --patience "${PATIENCE_2D[$scheme]}"
+  done
+  $BIN/python scripts/choose_on_val.py $VAL --json data/val/others.json \
+    --model "sp=data/models/sp_kl$KL_2D.pt" --model "bottleneck=data/models/bottleneck_kl$KL_2D.pt" \
+    --model "diverse=data/models/diverse_kl$KL_2D.pt"
+  $BIN/python scripts/choose_on_val.py --merge "data/val/lego_kl$KL_2D.json" data/val/others.json
 fi
 
 if [ "$what" = all ] || [ "$what" = depot ]; then
