@@ -6,6 +6,8 @@
 #   scripts/make_models.sh 2d-val     # re-make the 2D recipe's choices on validation worlds (after "2d")
 #   scripts/make_models.sh depot      # only the depot map model (a CVAE that serves only maps/depot.yaml)
 #   scripts/make_models.sh maps       # only the map-agnostic map model (the node's and lego-plan's default)
+#   scripts/make_models.sh snake5     # the snake5 models (lego, sp; ~20 min of data on 2 idle cores)
+#   scripts/make_models.sh manip      # the manip7 / manip8 models (lego, sp, bottleneck, diverse; ~5 min)
 #
 # Datasets go to data/ (not tracked); each checkpoint records the dataset's path, sha256 and config.
 set -euo pipefail
@@ -87,4 +89,27 @@ if [ "$what" = all ] || [ "$what" = maps ]; then
   $BIN/lego-dataset --domain genmap --worlds 252 --problems 4 --problems-per-task 4 --scheme lego \
     --workers "$WORKERS" --seed 0 --out data/lego_genmap.npz
   $BIN/lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt --seed 0 --threads 1 --epochs 25 --patience 5
+fi
+
+if [ "$what" = all ] || [ "$what" = snake5 ]; then
+  # The chain models of issue 14: 1000 problems in 200 worlds, the paper's 10x10 flat workspace condition.
+  $BIN/lego-dataset --domain snake5 --worlds 200 --problems 5 --scheme lego,sp --workers "$WORKERS" --seed 0 \
+    --out "data/{scheme}_snake5.npz"
+  for scheme in lego sp; do
+    $BIN/lego-train --dataset "data/${scheme}_snake5.npz" --out "models/${scheme}_snake5.pt" --seed 0 --threads 1 \
+      --hidden 256 256 --kl-weight 0.05 --epochs 150 --patience 20
+  done
+fi
+
+if [ "$what" = all ] || [ "$what" = manip ]; then
+  # The manipulator models of issue 15: small (12 worlds x 5 problems per domain, ~2 min of data each on
+  # 2 cores), the four schemes from one dataset pass; not the paper's scale (docs/measurements.md).
+  for d in manip7 manip8; do
+    $BIN/lego-dataset --domain "$d" --worlds 12 --problems 5 --scheme lego,sp,bottleneck,diverse \
+      --workers "$WORKERS" --seed 0 --out "data/{scheme}_${d}.npz"
+    for scheme in lego sp bottleneck diverse; do
+      $BIN/lego-train --dataset "data/${scheme}_${d}.npz" --out "models/${scheme}_${d}.pt" --seed 0 --threads 1 \
+        --hidden 256 256 --kl-weight 0.05 --latent 5 --epochs 150 --patience 20
+    done
+  done
 fi
