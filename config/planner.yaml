@@ -18,7 +18,8 @@
     roadmap: map
     # With roadmap map: a query on a map of at most this many cells whose map roadmap is not built
     # yet (the first one after a new map) is answered by a grid search on the inflated map, then
-    # shortcut (PlanStats sampler "grid_search"); larger maps by the sampled roadmap. 0: never.
+    # shortcut (PlanStats sampler "grid_search"), if the request's timeout covers 1.4 us per cell
+    # (the 2 s default: ~1.4M cells); otherwise by the sampled roadmap. 0: never.
     cold_grid_max_cells: 4000000
     # Roadmap vertices besides start and goal; learned_ratio of them from the learned sampler
     # (the paper's appendix: ~0.3), the rest from the sparse Halton graph.

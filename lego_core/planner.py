@@ -50,6 +50,11 @@ ROADMAPS = ("auto", "sampled", "map")
 #: 2 of 10 within the 2 s budget. Larger maps (not measured) keep the sampled roadmap.
 #: docs/measurements.md, "Cold query (session 5)".
 COLD_GRID_MAX_CELLS = 4_000_000
+#: The cold grid search's time per map cell, from its p95 on those 2000 x 2000 maps (5.5 s for 4M
+#: cells, load ~5): it cannot be interrupted, so it runs only when cells x this fits the query's
+#: budget (2 s default: maps up to ~1.4M cells; a 2000 x 2000 map needs a timeout of ~6 s) and the
+#: sampled roadmap, which keeps to the budget, answers otherwise.
+COLD_GRID_SECONDS_PER_CELL = 1.4e-6
 
 
 @dataclass(frozen=True)
@@ -268,12 +273,17 @@ class Planner:
         stats.update(roadmap="map", num_nodes=len(mr.vertices) + 2, num_edges=mr.num_edges, path_cost=cost)
         return PlanResult(True, ErrorCode.NONE, "", path, cost, time.perf_counter() - t0, stats, start, goal)
 
-    def cold_grid_applies(self) -> bool:
-        """Whether a query now would be answered by the cold grid search: roadmap "map" on a map
-        whose map roadmap is not built yet, with at most ``cold_grid_max_cells`` cells."""
+    def cold_grid_applies(self, budget: float | None = None) -> bool:
+        """Whether a query now, with ``budget`` seconds (default: the configured timeout), would be
+        answered by the cold grid search: roadmap "map" on a map whose map roadmap is not built yet,
+        with at most ``cold_grid_max_cells`` cells and few enough for the budget
+        (``COLD_GRID_SECONDS_PER_CELL``)."""
         if self._map_roadmap_mode() != "map":
             return False
-        return self.domain.grid.blocked.size <= self.config.cold_grid_max_cells and MapRoadmap.ready(self.domain) is None
+        cells = self.domain.grid.blocked.size
+        budget = self.config.timeout if budget is None else budget
+        return (cells <= self.config.cold_grid_max_cells and cells * COLD_GRID_SECONDS_PER_CELL <= budget
+                and MapRoadmap.ready(self.domain) is None)
 
     def _plan_on_grid(self, start, goal, t0, stats) -> PlanResult | None:
         """The cold grid search's answer (shortcut as configured), or None when it has none or the
@@ -364,7 +374,7 @@ class Planner:
         try:
             map_later = self._map_roadmap_mode() is not None  # the map roadmap may answer after sampling
             if self._map_roadmap_mode() == "map":
-                cold = self.cold_grid_applies()
+                cold = self.cold_grid_applies(budget)
                 map_later = build_after = MapRoadmap.ready(self.domain) is None  # asked again only if still building
                 answer = self._plan_on_map(start, goal, t0, stats)
                 if answer is None and cold:

@@ -89,8 +89,8 @@ SPECS: tuple[ParamSpec, ...] = (
               "when that has no path).", "planner", additional="one of " + ", ".join(ROADMAPS)),
     ParamSpec("cold_grid_max_cells", COLD_GRID_MAX_CELLS, "With roadmap map: a query on a map of at most this many "
               "cells whose map roadmap is not built yet (the first one after a new map) is answered by a grid "
-              "search on the inflated map, shortcut (PlanStats sampler 'grid_search'); larger maps by the "
-              "sampled roadmap. 0: never.", "planner", 0, 2**31 - 1, 1),
+              "search on the inflated map, shortcut (PlanStats sampler 'grid_search'), if the request's timeout "
+              "covers 1.4 us per cell; otherwise by the sampled roadmap. 0: never.", "planner", 0, 2**31 - 1, 1),
     ParamSpec("robot_radius", 0.2, "Metres; obstacles are inflated by it once per map.", "world", 0.0, 50.0),
     ParamSpec("occupied_threshold", 65, "Cells with occupancy >= this (0..100) are obstacles.", "world", 0, 100, 1),
     ParamSpec("allow_unknown", False, "Treat unknown (-1) cells as free.", "world"),

@@ -140,3 +140,17 @@ def test_unreachable_and_blocked_ends_fail_with_a_message():
         assert not far.success and "no" in far.message and not np.isfinite(far.cost)
         wall = search(d, [2.5, 2.5], [10.5, 2.5])
         assert not wall.success and "blocked" in wall.message
+
+
+def test_the_cold_grid_search_runs_only_when_the_map_fits_the_query_budget():
+    from lego_core.planner import COLD_GRID_SECONDS_PER_CELL
+
+    d = door_map()  # 100 x 100 cells
+    planner = Planner(d, None, PlannerConfig())
+    need = d.grid.blocked.size * COLD_GRID_SECONDS_PER_CELL
+    assert planner.cold_grid_applies(need * 1.01) and not planner.cold_grid_applies(need * 0.99)
+    res = planner.plan([2.0, 2.0], [8.0, 8.0], timeout=need * 0.99)  # too short for the grid: sampled answers
+    MapRoadmap.join_builds()
+    assert res.stats.get("roadmap") != "grid" and "grid_search_time" not in res.stats
+    # a 2000 x 2000 map needs a budget of ~6 s, more than the 2 s default
+    assert 2000 * 2000 * COLD_GRID_SECONDS_PER_CELL > PlannerConfig().timeout
