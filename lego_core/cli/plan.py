@@ -79,6 +79,16 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _search_summary(stats: dict) -> str:
+    """One line on what answered: the grid search's cells, or the roadmap's size and LazySP's work."""
+    if stats.get("roadmap") == "grid":
+        return (f"grid search (cold map): {stats.get('num_nodes', 0)} cells on the path, "
+                f"{stats.get('grid_search_time', 0.0) * 1e3:.1f} ms; the map roadmap builds after it")
+    return (f"roadmap: {stats.get('num_nodes', 0)} nodes, {stats.get('num_edges', 0)} edges, "
+            f"{stats.get('edges_checked', 0)} checked, {stats.get('search_iterations', 0)} lazy iterations, "
+            f"{stats.get('densify_rounds', 0)} densification rounds")
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
@@ -113,9 +123,7 @@ def main(argv=None) -> int:
     summary = (f"sampler: {sampler_label}\nsuccess: {result.success}  code: {int(result.error_code)} {result.error_code.name}"
                + (f"  ({result.error_msg})" if result.error_msg else "")
                + f"\ncost: {result.cost:.4g}  waypoints: {len(result.path)}  time: {result.planning_time_s * 1e3:.1f} ms"
-               + f"\nroadmap: {result.stats.get('num_nodes', 0)} nodes, {result.stats.get('num_edges', 0)} edges, "
-               f"{result.stats.get('edges_checked', 0)} checked, {result.stats.get('search_iterations', 0)} lazy iterations, "
-               f"{result.stats.get('densify_rounds', 0)} densification rounds")
+               + "\n" + _search_summary(result.stats))
     print(summary)
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

@@ -84,3 +84,12 @@ def test_lego_core_never_imports_ros():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert p.returncode == 0, p.stderr
     assert lego_core.__version__
+
+
+def test_summary_line_says_what_answered():
+    from lego_core.cli.plan import _search_summary
+
+    grid = _search_summary({"roadmap": "grid", "num_nodes": 12, "grid_search_time": 0.004})
+    assert grid.startswith("grid search (cold map): 12 cells") and "4.0 ms" in grid
+    lazy = _search_summary({"num_nodes": 500, "num_edges": 9000, "edges_checked": 120, "search_iterations": 3})
+    assert lazy == "roadmap: 500 nodes, 9000 edges, 120 checked, 3 lazy iterations, 0 densification rounds"
