@@ -1,12 +1,14 @@
 #!/usr/bin/env python
-"""Calibration of a manipulator domain: how often a fixed 500-node Halton roadmap solves
+"""Calibration of a chain or manipulator domain: how often a fixed 500-node Halton roadmap solves
 dense-connected problems (the benchmark's protocol), for a preset with some fields overridden.
 
-  .venv/bin/python scripts/calibrate_manip.py manip7 --radius 2.35 --dense 1000 --worlds 6 --per-world 5 \\
+  .venv/bin/python scripts/calibrate_domain.py arm3 --radius 0.7 --dense 4000 --worlds 8 --per-world 5 \\
+      --set '{"gap_width": [0.04, 0.06]}'
+  .venv/bin/python scripts/calibrate_domain.py manip7 --radius 2.35 --dense 1000 --worlds 6 --per-world 5 \\
       --set '{"obstacle_half": [0.25, 0.03, 0.25]}'
 
 Worlds are seeds 1000.. (not the benchmark's test worlds); problems are drawn as the dataset's
-(``data.problems.sample_problem``: grip points on the two sides of the obstacle). Prints one JSON
+(``data.problems.sample_problem``; manipulators: grip points on the two sides of the obstacle). Prints one JSON
 line: Halton-500 success, problems, mean dense degree, valid fraction of the dense Halton points,
 dense graph build time per world, mean time per problem draw, collision checks per second.
 """
@@ -20,28 +22,33 @@ import time
 import numpy as np
 
 from lego_core.data.problems import problem_rng, sample_problem, world_graphs
-from lego_core.domains.manip import PRESETS, generate_manip_world
+from lego_core.domains import chain, manip
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.samplers.classic import HaltonSampler
+
+#: domain name -> (its presets, its world generator)
+FAMILIES = {**{name: (chain.PRESETS, chain.generate_chain_world) for name in chain.PRESETS},
+            **{name: (manip.PRESETS, manip.generate_manip_world) for name in manip.PRESETS}}
 
 
 def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("domain", choices=sorted(PRESETS))
+    p.add_argument("domain", choices=sorted(FAMILIES))
     p.add_argument("--radius", type=float, required=True, help="C-space r-disc radius of both graphs")
-    p.add_argument("--dense", type=int, default=1000)
+    p.add_argument("--dense", type=int, default=2000)
     p.add_argument("--worlds", type=int, default=6)
     p.add_argument("--per-world", type=int, default=5)
-    p.add_argument("--set", default="{}", help="JSON of ManipWorldConfig fields to override")
+    p.add_argument("--set", default="{}", help="JSON of the preset's config fields to override")
     a = p.parse_args()
     over = {k: tuple(v) if isinstance(v, list) else v for k, v in json.loads(a.set).items()}
-    cfg = dataclasses.replace(PRESETS[a.domain], **over)
+    presets, generate = FAMILIES[a.domain]
+    cfg = dataclasses.replace(presets[a.domain], **over)
     solved = n = 0
     degrees, free, graph_s, problem_s, plan_s = [], [], 0.0, 0.0, 0.0
     protocol = PlannerConfig(num_samples=500, sampler_ratio=1.0, connection_radius=a.radius, anytime=False,
                              timeout=60.0, shortcut=False, goal_tolerance=0.0)
     for w in range(a.worlds):
-        d = generate_manip_world(cfg, seed=1000 + w, name=a.domain)
+        d = generate(cfg, seed=1000 + w, name=a.domain)
         t = time.perf_counter()
         wg = world_graphs(d, a.dense, 200, a.radius / d.volume ** (1 / d.dim))
         graph_s += time.perf_counter() - t
