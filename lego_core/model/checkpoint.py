@@ -123,9 +123,35 @@ class LoadedModel:
 _REQUIRED = ("format", "state_dict", "model_config", "x_mean", "x_std", "y_mean", "y_std", "feature_spec", "domain")
 
 
-_shared: dict = {}  # (resolved path, mtime_ns, size) -> LoadedModel, for load_checkpoint(shared=True)
-_shared_lock = threading.Lock()
-_SHARED_MAX = 8
+class FileCache:
+    """Values computed from a file, one per unchanged file (its resolved path, mtime and size), the
+    oldest dropped past ``max_entries``; thread-safe. A file that cannot be stat'ed is computed
+    every time (the computation then reports why it cannot be read)."""
+
+    def __init__(self, max_entries: int):
+        self.max_entries = max_entries
+        self._values: dict = {}
+        self._lock = threading.Lock()
+
+    def get(self, path: str | Path, compute):
+        try:
+            st = Path(path).resolve().stat()
+            key = (str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+        except OSError:
+            return compute()
+        with self._lock:
+            hit = self._values.get(key)
+        if hit is not None:
+            return hit
+        value = compute()
+        with self._lock:
+            if len(self._values) >= self.max_entries:
+                self._values.pop(next(iter(self._values)))
+            self._values[key] = value
+        return value
+
+
+_shared = FileCache(8)  # LoadedModel per checkpoint file, for load_checkpoint(shared=True)
 
 
 def load_checkpoint(path: str | Path, shared: bool = False) -> LoadedModel:
@@ -136,22 +162,7 @@ def load_checkpoint(path: str | Path, shared: bool = False) -> LoadedModel:
     the load was 40 of the 44 ms of a small map's ingest). Never pass it to code that trains."""
     path = Path(path)
     if shared:
-        try:
-            st = path.resolve().stat()
-        except OSError:
-            st = None
-        if st is not None:
-            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-            with _shared_lock:
-                hit = _shared.get(key)
-            if hit is not None:
-                return hit
-            loaded = load_checkpoint(path)
-            with _shared_lock:
-                if len(_shared) >= _SHARED_MAX:
-                    _shared.pop(next(iter(_shared)))
-                _shared[key] = loaded
-            return loaded
+        return _shared.get(path, lambda: load_checkpoint(path))
     payload = read_payload(path)
     if not isinstance(payload, dict) or payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a lego-planner model (expected format {FORMAT!r})")
@@ -182,27 +193,11 @@ def read_payload(path: str | Path) -> dict:
     return payload
 
 
-_formats: dict = {}  # (resolved path, mtime_ns, size) -> format string, for checkpoint_format
+_formats = FileCache(64)  # format string per checkpoint file, for checkpoint_format
 
 
 def checkpoint_format(path: str | Path) -> str:
     """The ``format`` string of a checkpoint file ("lego-cvae/1", "lego-mapfcn/1", ...), remembered
     per unchanged file (the samplers' registry asks it to pick the loader); CheckpointError if the
     file cannot be read."""
-    path = Path(path)
-    try:
-        st = path.resolve().stat()
-        key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-    except OSError:
-        key = None
-    with _shared_lock:
-        hit = _formats.get(key) if key else None
-    if hit is not None:
-        return hit
-    fmt = str(read_payload(path).get("format", ""))
-    if key:
-        with _shared_lock:
-            if len(_formats) >= 64:
-                _formats.pop(next(iter(_formats)))
-            _formats[key] = fmt
-    return fmt
+    return _formats.get(path, lambda: str(read_payload(path).get("format", "")))

@@ -18,10 +18,9 @@ code version.
 """
 from __future__ import annotations
 
-import threading
 from pathlib import Path
 
-from lego_core.model.checkpoint import CheckpointError, _plain, read_payload, write_payload
+from lego_core.model.checkpoint import CheckpointError, FileCache, _plain, read_payload, write_payload
 from lego_core.model.map_fcn import MapFCN, MapFCNConfig
 from lego_core.model.map_raster import CHANNELS, QUERY_FEATURES, block_size
 
@@ -107,35 +106,19 @@ def save_map_model(path: str | Path, network: MapFCN, *, model_range: dict, data
     })
 
 
-_shared: dict = {}  # (resolved path, mtime_ns, size) -> MapModel
-_lock = threading.Lock()
+_shared = FileCache(8)  # MapModel per checkpoint file, for load_map_model(shared=True)
 
 
 def load_map_model(path: str | Path, shared: bool = False) -> MapModel:
     """Load a map model with ``weights_only=True``; CheckpointError with the reason on any problem.
     ``shared``: one loaded copy per unchanged file, for read-only users (samplers); never for training."""
     path = Path(path)
-    key = None
     if shared:
-        try:
-            st = path.resolve().stat()
-            key = (str(path.resolve()), st.st_mtime_ns, st.st_size)
-        except OSError:
-            key = None
-        with _lock:
-            hit = _shared.get(key) if key else None
-        if hit is not None:
-            return hit
+        return _shared.get(path, lambda: load_map_model(path))
     payload = read_payload(path)
     if payload.get("format") != FORMAT:
         raise CheckpointError(f"{path}: not a map model (format {payload.get('format')!r}, expected {FORMAT!r})")
     missing = [k for k in _REQUIRED if k not in payload]
     if missing:
         raise CheckpointError(f"{path}: map model checkpoint lacks {missing}")
-    model = MapModel(payload, path)
-    if key:
-        with _lock:
-            if len(_shared) >= 8:
-                _shared.pop(next(iter(_shared)))
-            _shared[key] = model
-    return model
+    return MapModel(payload, path)
