@@ -122,28 +122,34 @@ register(DomainEntry("maps", _no_maps_worlds, generated=False,
 CHAIN_SAMPLERS = ("halton", "uniform", "gaussian", "rbb", "sp", "lego")
 
 
-def _chain_entry(name: str, radius: float, dense_nodes: int, summary: str) -> DomainEntry:
-    """A chain domain. ``radius``: its r-disc radius in C-space units (radians), the same for the
-    dense, the extraction and the benchmark graphs; the dataset's radius is in unit-cube terms
-    (``data.problems.scaled_radius`` multiplies by the bounds' volume^(1/d))."""
-    import numpy as np
-
-    from lego_core.domains.chain import PRESETS, ChainDomain
-
-    preset = PRESETS[name]
-    scale = ChainDomain(preset, np.zeros((0, 4))).volume ** (1.0 / preset.dim)
+def _joint_space_entry(name: str, generate, config_type, preset, scale: float, radius: float, dense_nodes: int,
+                       samplers: tuple, summary: str, condition_spec=occupancy_condition_spec) -> DomainEntry:
+    """A domain of generated worlds in a joint space (chains, manipulators). ``radius``: its r-disc
+    radius in C-space units (radians; a manipulator's grip in metres), the same for the dense, the
+    extraction and the benchmark graphs; the dataset's radius is in unit-cube terms
+    (``data.problems.scaled_radius`` multiplies by the bounds' volume^(1/d), ``scale`` here)."""
 
     def build(spec) -> Domain:
-        from lego_core.domains.chain import ChainWorldConfig, generate_chain_world
-
-        return generate_chain_world(ChainWorldConfig(**_tuples(spec.world_config)), seed=spec.seed, name=name)
+        return generate(config_type(**_tuples(spec.world_config)), seed=spec.seed, name=name)
 
     unit_radius = radius / scale
     return DomainEntry(name, build, world_config=lambda family, gap: preset.to_dict(),
                        dataset_defaults={"radius": unit_radius, "dense_nodes": dense_nodes},
                        bench_defaults={"radius": radius, "dense_radius": unit_radius, "dense_nodes": dense_nodes,
-                                       "learned_spacing": 0.0, "samplers": CHAIN_SAMPLERS},
-                       summary=summary)
+                                       "learned_spacing": 0.0, "samplers": samplers},
+                       condition_spec=condition_spec, summary=summary)
+
+
+def _chain_entry(name: str, radius: float, dense_nodes: int, summary: str) -> DomainEntry:
+    """A chain domain (``domains.chain``)."""
+    import numpy as np
+
+    from lego_core.domains.chain import PRESETS, ChainDomain, ChainWorldConfig, generate_chain_world
+
+    preset = PRESETS[name]
+    scale = ChainDomain(preset, np.zeros((0, 4))).volume ** (1.0 / preset.dim)
+    return _joint_space_entry(name, generate_chain_world, ChainWorldConfig, preset, scale, radius, dense_nodes,
+                              CHAIN_SAMPLERS, summary)
 
 
 # Radii and dense sizes: docs/measurements.md, "Chain domains (arm, snake)".
@@ -160,28 +166,17 @@ MANIP_SAMPLERS = ("halton", "uniform", "gaussian", "sp", "lego", "bottleneck", "
 
 
 def _manip_entry(name: str, radius: float, dense_nodes: int, summary: str) -> DomainEntry:
-    """A manipulator domain (``domains.manip``). ``radius``: its r-disc radius in C-space units
-    (radians; the grip in metres), for the dense, the extraction and the benchmark graphs alike."""
+    """A manipulator domain (``domains.manip``); its condition has no occupancy grid."""
     import numpy as np
 
-    from lego_core.domains.manip import PRESETS, condition_spec
+    from lego_core.domains.manip import PRESETS, ManipWorldConfig, condition_spec, generate_manip_world
     from lego_core.domains.manip_robot import parse_chain, robot_urdf
 
     preset = PRESETS[name]
     chain = parse_chain(robot_urdf(preset.stick))
     scale = float(np.prod(chain.upper - chain.lower)) ** (1.0 / chain.dof)
-
-    def build(spec) -> Domain:
-        from lego_core.domains.manip import ManipWorldConfig, generate_manip_world
-
-        return generate_manip_world(ManipWorldConfig(**_tuples(spec.world_config)), seed=spec.seed, name=name)
-
-    unit_radius = radius / scale
-    return DomainEntry(name, build, world_config=lambda family, gap: preset.to_dict(),
-                       dataset_defaults={"radius": unit_radius, "dense_nodes": dense_nodes},
-                       bench_defaults={"radius": radius, "dense_radius": unit_radius, "dense_nodes": dense_nodes,
-                                       "learned_spacing": 0.0, "samplers": MANIP_SAMPLERS},
-                       condition_spec=lambda grid, x_dim: condition_spec(x_dim), summary=summary)
+    return _joint_space_entry(name, generate_manip_world, ManipWorldConfig, preset, scale, radius, dense_nodes,
+                              MANIP_SAMPLERS, summary, condition_spec=lambda grid, x_dim: condition_spec(x_dim))
 
 
 # Radii and dense sizes: docs/measurements.md, "Manipulator domains (manip7, manip8)".
