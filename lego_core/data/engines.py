@@ -210,7 +210,13 @@ class RayEngine:
                                                f"{str(exc).splitlines()[0] if str(exc) else ''}") from None
                     on_done(task, result)
         except BaseException:
-            for ref in pending:  # stop our queued and running tasks (force: kill their workers)
+            # stop our queued and running tasks (force: kill their workers), but not those already
+            # finished: ray.cancel racing a task's completion can abort the driver with "Check failed:
+            # it != submissible_tasks_.end() Tried to complete task that was not pending" (a Ray bug,
+            # ray-project/ray#54846; seen here once when both tasks of a world failed at once). The
+            # race window is the time between this wait and the cancel, not the whole run.
+            finished, _ = ray.wait(list(pending), num_returns=len(pending), timeout=0) if pending else ([], [])
+            for ref in set(pending) - set(finished):
                 ray.cancel(ref, force=True)
             raise
 
