@@ -32,6 +32,13 @@
     learned_min_spacing: 0.0
     # r-disc radius in metres; 0.0 = the PRM* radius for the roadmap's size.
     connection_radius: 0.0
+    # Learned nodes join within this fraction of that radius (start, goal and Halton nodes: all of
+    # it); 0.0 = the map's default, 0.35: with the shipped map model on depot and tb3_sandbox the
+    # same path cost as 1.0 (the paper's) in less time (docs/measurements.md, "Session 6").
+    learned_radius_scale: 0.0
+    # A CVAE model's decoder: float32 (its own draws) or bfloat16 (faster where the CPU has it,
+    # draws within 1e-3 of float32's); the map model has no decoder.
+    decoder_precision: float32
     # The world: obstacles (occupancy >= occupied_threshold, unknown unless allow_unknown) are
     # inflated by robot_radius once per map.
     robot_radius: 0.2

@@ -33,7 +33,7 @@ from lego_core.graphs.halton import halton_points
 from lego_core.graphs.roadmap import Roadmap, VertexKind, default_radius
 from lego_core.graphs.world import EdgeStatusCache, HaltonGraph, WorldRoadmaps
 from lego_core.problem import Problem
-from lego_core.samplers.base import Sampler
+from lego_core.samplers.base import DECODER_PRECISIONS, Sampler
 from lego_core.samplers.classic import HaltonSampler
 from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
 from lego_core.samplers.registry import sampler_share
@@ -103,11 +103,20 @@ class PlannerConfig(ConfigMixin):
     #: (docs/measurements.md, "Maps: the planner's roadmap modes").
     roadmap: str = "map"
     #: The r-disc radius of learned nodes, as a fraction of the roadmap's radius (start, goal and
-    #: Halton nodes keep the full one). A learned model puts its nodes close together where it
-    #: expects a bottleneck, so the full radius gives each one many short edges by walls, which
-    #: LazySP checks and finds blocked; on the depot map 0.5 cut the edges a learned query checks
-    #: ~4x at the same path cost (docs/measurements.md, "Time vs cost benchmarks"). 1.0: the paper.
-    learned_radius_scale: float = 1.0
+    #: Halton nodes keep the full one); None (default): the domain's
+    #: (``Domain.preferred_learned_radius_scale``): 0.35 on occupancy maps
+    #: (``domains.occupancy.MAP_LEARNED_RADIUS_SCALE``, measured there: same cost, faster), 1.0,
+    #: the paper's, elsewhere (on the 2D wall worlds 0.5 cost success). A learned model puts its
+    #: nodes close together where it expects a bottleneck, so the full radius gives each one many
+    #: short edges by walls, which LazySP checks and finds blocked.
+    learned_radius_scale: float | None = None
+    #: Precision of a learned sampler's neural decoder (samplers.base.DECODER_PRECISIONS): the
+    #: planner sets it on its sampler when it is built (planners sharing a sampler share it: the
+    #: last one built wins). Only CVAE samplers have a decoder; the shipped map model and the
+    #: classic samplers ignore it. "float32" (default): the model's own draws, bit for bit;
+    #: "bfloat16": ~2-3x faster decoding where oneDNN has bfloat16 (AMX), draws within 1e-3 of
+    #: float32's in normalized coordinates (docs/measurements.md, "Session 6: learned map query").
+    decoder_precision: str = "float32"
     #: The cold query (roadmap "map", the map roadmap not built yet) on a map of at most this many
     #: cells is answered by a grid search on the inflated grid, shortcut against the domain
     #: (search.grid_search.cold_grid_path; stats["roadmap"] "grid", reported as
@@ -129,8 +138,12 @@ class PlannerConfig(ConfigMixin):
             raise ValueError(f"timeout must be > 0, got {self.timeout}")
         if self.densify_batch <= 0:
             raise ValueError(f"densify_batch must be > 0, got {self.densify_batch}")
-        if not (np.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
-            raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
+        if self.learned_radius_scale is not None and not (
+                np.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
+            raise ValueError(f"learned_radius_scale must lie in (0, 1] (or None: the domain's), "
+                             f"got {self.learned_radius_scale}")
+        if self.decoder_precision not in DECODER_PRECISIONS:
+            raise ValueError(f"decoder_precision must be one of {list(DECODER_PRECISIONS)}, got {self.decoder_precision!r}")
         if self.goal_tolerance < 0:
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
         if self.roadmap not in ROADMAPS:
@@ -218,6 +231,9 @@ class Planner:
         self.domain = domain
         self.sampler = sampler if sampler is not None else HaltonSampler()
         self.config = config or PlannerConfig()
+        #: the decoder precision the sampler runs in ("float32" where the one asked for is unavailable)
+        setter = getattr(self.sampler, "set_decoder_precision", None)  # duck-typed samplers may lack it
+        self.decoder_precision = setter(self.config.decoder_precision) if callable(setter) else "float32"
         self.world = WorldRoadmaps.of(domain)
         self.edge_cache = edge_cache if edge_cache is not None else EdgeStatusCache(self.world)
         if self.edge_cache.world is not self.world:
@@ -227,6 +243,14 @@ class Planner:
         """The LazySP selector's name: the configured one, or for "auto" the domain's preference."""
         sel = self.config.lazy_selector
         return self.domain.preferred_lazy_selector() if sel == "auto" else sel
+
+    def learned_radius_scale(self) -> float:
+        """The learned nodes' radius over the roadmap's: the configured one, or the domain's."""
+        scale = self.config.learned_radius_scale
+        if scale is None:
+            prefer = getattr(self.domain, "preferred_learned_radius_scale", None)
+            return float(prefer()) if callable(prefer) else 1.0
+        return float(scale)
 
     def warm_up(self, num_samples: int | None = None, on_map_roadmap=None) -> None:
         """Do the world's one-time work now rather than in the first query: the free fraction
@@ -428,12 +452,14 @@ class Planner:
         tr = time.perf_counter()
         kinds = np.concatenate([np.full(len(states), VertexKind.SAMPLED, dtype=np.int8),
                                 np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
-        if cfg.learned_radius_scale < 1 and self.sampler.learned and len(states):  # learned nodes: their radius
-            new = np.concatenate([
-                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * cfg.learned_radius_scale),
-                rm.add_vertices(np.vstack([start[None], goal[None]]), kinds[-2:], cost_fn=d.edge_cost)])
-        else:
-            new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
+        radius = None
+        scale = self.learned_radius_scale()
+        if scale < 1 and self.sampler.learned and len(states):
+            # learned nodes join within their radius, start and goal within the full one (one call:
+            # ~0.2 ms less a query than one call per radius on depot, docs/measurements.md "Session 6")
+            radius = np.full(len(kinds), rm.radius)
+            radius[:len(states)] *= scale
+        new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost, radius=radius)
         s_idx, g_idx = int(new[-2]), int(new[-1])
         stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly
@@ -482,7 +508,9 @@ class Planner:
             return PlanResult(False, code, msg, np.zeros((0, d.dim)), float("inf"), elapsed, stats, start, goal, keep)
         path = rm.vertices[result.path].copy()
         if cfg.shortcut:
+            tc = time.perf_counter()
             path = shortcut_path(d, path)
+            stats["shortcut_time"] = time.perf_counter() - tc
         cost = path_cost(d, path)
         stats["path_cost"] = cost
         stats["path_cost_roadmap"] = result.cost

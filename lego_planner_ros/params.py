@@ -24,6 +24,7 @@ from rclpy.parameter import Parameter
 from lego_core.errors import ErrorCode, PlanningError
 from lego_core.planner import COLD_GRID_MAX_CELLS, ROADMAPS
 
+from lego_core.samplers.base import DECODER_PRECISIONS
 from lego_core.samplers.registry import classic_names, learned_names, sampler_names
 
 LEARNED_SAMPLERS = learned_names()
@@ -80,6 +81,14 @@ SPECS: tuple[ParamSpec, ...] = (
     ParamSpec("learned_min_spacing", 0.0, "Metres; > 0: learned nodes are kept at least this far apart, "
               "thinned in draw order from 3x as many CVAE draws (the 2D benchmark's 0.03 of a unit square "
               "raised success; on the depot map it changed nothing but time, so off).", "sampler", 0.0, 100.0),
+    ParamSpec("learned_radius_scale", 0.0,
+              "r-disc radius of learned nodes as a fraction of the roadmap's, in (0, 1]; start, goal and Halton "
+              "nodes keep the full radius. 0 = the map's default, 0.35 (measured on depot and tb3_sandbox: the "
+              "same path cost as 1.0, the paper's, in less time).", "planner", 0.0, 1.0),
+    ParamSpec("decoder_precision", "float32",
+              "Precision of a CVAE model's decoder: " + " | ".join(DECODER_PRECISIONS) + " (bfloat16: faster "
+              "decoding where the CPU has it, draws within 1e-3 of float32's; the map model has no decoder).",
+              "planner", additional="one of " + ", ".join(DECODER_PRECISIONS)),
     ParamSpec("connection_radius", 0.0,
               "r-disc connection radius in metres; 0 = the PRM* radius for the roadmap's size.", "planner",
               0.0, 1e4),
@@ -165,6 +174,8 @@ def validate(name: str, value) -> str | None:
             return f"{name} must be in [{spec.lo}, {spec.hi}], got {value}"
     if name == "sampler" and value not in SAMPLERS:
         return f"unknown sampler {value!r}; choose one of {', '.join(SAMPLERS)}"
+    if name == "decoder_precision" and value not in DECODER_PRECISIONS:
+        return f"unknown decoder_precision {value!r}; choose one of {', '.join(DECODER_PRECISIONS)}"
     if name == "roadmap" and value not in ROADMAPS:
         return f"unknown roadmap {value!r}; choose one of {', '.join(ROADMAPS)}"
     if name == "frame_id" and value != value.strip():

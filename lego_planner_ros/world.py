@@ -44,7 +44,9 @@ def planner_config(s: Settings) -> PlannerConfig:
                          connection_radius=s.connection_radius if s.connection_radius > 0 else None,
                          timeout=s.planning_timeout, anytime=s.anytime, densify_batch=s.densify_batch,
                          goal_tolerance=s.tolerance, shortcut=s.shortcut, seed=s.seed, roadmap=s.roadmap,
-                         cold_grid_max_cells=s.cold_grid_max_cells)
+                         cold_grid_max_cells=s.cold_grid_max_cells,
+                         learned_radius_scale=s.learned_radius_scale if s.learned_radius_scale > 0 else None,
+                         decoder_precision=s.decoder_precision)
 
 
 def build_world(snap: MapSnapshot, s: Settings, domain: OccupancyGridDomain | None = None,

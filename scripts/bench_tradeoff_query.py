@@ -1,8 +1,9 @@
 #!/usr/bin/env python3
-"""The cost of a learned query on a map, before and after issue 13's cuts, next to a Halton query.
+"""The cost of a learned query on a map, next to a Halton query at the same number of nodes.
 
   PYTHONPATH=. .venv/bin/python scripts/bench_tradeoff_query.py                  # depot, N 200 500 1000
-  PYTHONPATH=. .venv/bin/python scripts/bench_tradeoff_query.py --sizes 500 --profile lego-after
+  PYTHONPATH=. .venv/bin/python scripts/bench_tradeoff_query.py --sizes 500 --profile lego@0.35
+  PYTHONPATH=. .venv/bin/python scripts/bench_tradeoff_query.py --model models/lego_depot.pt --precision bfloat16
 
 Per N, warmed-up planners on one map (roadmap "sampled", the node's settings: PRM* radius, 30 %
 learned, anytime, shortcut; the benchmark's queries, lego_core/bench/map_problems.py) answer the
@@ -10,14 +11,15 @@ same queries, *interleaved* (query k by every variant before query k+1), so load
 shared machine hit every variant alike:
 
 * ``halton``: Halton nodes only;
-* ``lego-before``: the learned sampler as shipped (float32 decoder, learned nodes connected with
-  the full r-disc radius);
-* ``lego-radius``: learned nodes connected within ``--radius-scale`` (0.35) of the radius;
-* ``lego-after``: that and the bfloat16 decoder (the maps benchmark's setting).
+* ``lego@S`` for each S of ``--scales`` (default 1,0.35): the learned sampler (``--model``,
+  default the shipped map model) with learned nodes connected within S of the r-disc radius
+  (1: the paper's); with a CVAE model, its decoder in ``--precision``.
 
 Printed per variant: median / mean time, the ratio of medians to halton's, mean cost over the
-16-connected grid optimum, and the median per-query sampling / search / roadmap times and edges
-checked (the planner's stats; medians, as a preempted query on a busy machine swamps a mean). ``--profile VARIANT``: cProfile of that variant's queries after.
+16-connected grid optimum, and the median per-query times of sampling, roadmap (KD-tree queries
+and edges of the query's nodes), LazySP search, shortcutting and the rest (validation, stats),
+and edges checked (the planner's stats; medians, as a preempted query on a busy machine swamps a
+mean). ``--profile VARIANT``: cProfile of that variant's queries after.
 """
 from __future__ import annotations
 
@@ -37,11 +39,12 @@ sys.path.insert(0, str(ROOT))
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--map", default="maps/depot.yaml")
-    p.add_argument("--model", default=str(ROOT / "models" / "lego_depot.pt"))
+    p.add_argument("--model", default=str(ROOT / "models" / "lego_maps.pt"))
+    p.add_argument("--precision", default="float32", help="decoder precision of the lego variant (CVAE models)")
     p.add_argument("--sizes", default="200,500,1000")
     p.add_argument("--queries", type=int, default=40)
     p.add_argument("--repeats", type=int, default=2, help="passes over the queries (new draws each pass)")
-    p.add_argument("--radius-scale", type=float, default=0.35)
+    p.add_argument("--scales", default="1,0.35", help="learned_radius_scale of each lego variant")
     p.add_argument("--learned-ratio", type=float, default=0.3, help="share of the roadmap from the learned sampler")
     p.add_argument("--profile", default="", help="a variant to profile after the table")
     a = p.parse_args(argv)
@@ -56,16 +59,16 @@ def main(argv=None) -> int:
         tm = load_test_maps([a.map], 0.2, Path(tmp))[0]
     d = tm.domain
     queries = map_queries(d, a.queries, 0)
-    variants = {"halton": (None, 1.0, "float32"), "lego-before": (a.model, 1.0, "float32"),
-                "lego-radius": (a.model, a.radius_scale, "float32"), "lego-after": (a.model, a.radius_scale, "bfloat16")}
+    variants = {"halton": (None, 1.0, "float32")}
+    for x in a.scales.split(","):
+        variants[f"lego@{float(x):g}"] = (a.model, float(x), a.precision)
     for n in [int(x) for x in a.sizes.split(",")]:
         planners = {}
         for name, (model, scale, precision) in variants.items():
             sampler = build_sampler("lego" if model else "halton", d, model)
-            if model and precision != "float32":
-                sampler.set_decoder_precision(precision)
             planners[name] = Planner(d, sampler, PlannerConfig(
-                roadmap="sampled", num_samples=n, learned_ratio=a.learned_ratio, learned_radius_scale=scale))
+                roadmap="sampled", num_samples=n, learned_ratio=a.learned_ratio, learned_radius_scale=scale,
+                decoder_precision=precision))
             planners[name].warm_up()
         out = {name: [] for name in planners}
         for rep in range(a.repeats):
@@ -74,18 +77,21 @@ def main(argv=None) -> int:
                     out[name].append((pl.plan(q.start, q.goal, seed=rep * len(queries) + k), q.optimum))
         base = np.median([r.planning_time_s for r, _ in out["halton"]])
         print(f"\n{tm.name}, N = {n}, {len(queries)} queries x {a.repeats}")
-        print(f"{'variant':12s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cost':>6s} "
-              f"{'sample':>6s} {'search':>6s} {'roadmap':>7s} {'edges':>6s}")
+        print(f"{'variant':9s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cost':>6s} "
+              f"{'sample':>6s} {'roadmap':>7s} {'search':>6s} {'shortc':>6s} {'rest':>6s} {'edges':>6s}")
         for name, rs in out.items():
             t = np.array([r.planning_time_s for r, _ in rs]) * 1e3
             cost = np.mean([r.cost / o for r, o in rs if r.success])
 
-            def mean(key):  # medians: under load, means are dominated by the odd preempted query
+            def med(key):  # medians: under load, means are dominated by the odd preempted query
                 return np.median([r.stats.get(key, 0.0) for r, _ in rs])
 
-            print(f"{name:12s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
-                  f"{np.median(t) / (base * 1e3):7.2f} {cost:6.3f} {mean('sampling_time') * 1e3:6.2f} "
-                  f"{mean('search_time') * 1e3:6.2f} {mean('roadmap_time') * 1e3:7.2f} {mean('edges_checked'):6.0f}")
+            parts = ("sampling_time", "roadmap_time", "search_time", "shortcut_time")
+            rest = np.median([r.planning_time_s - sum(r.stats.get(k, 0.0) for k in parts) for r, _ in rs])
+            print(f"{name:9s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
+                  f"{np.median(t) / (base * 1e3):7.2f} {cost:6.3f} "
+                  + " ".join(f"{med(k) * 1e3:{w}.2f}" for k, w in zip(parts, (6, 7, 6, 6)))
+                  + f" {rest * 1e3:6.2f} {med('edges_checked'):6.0f}")
         if a.profile in planners:
             prof = cProfile.Profile()
             prof.enable()

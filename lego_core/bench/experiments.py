@@ -45,6 +45,7 @@ from lego_core.domains.registry import domain_entry, domain_names
 from lego_core.graphs.roadmap import VALID, default_radius
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.problem import Problem
+from lego_core.samplers.base import DECODER_PRECISIONS
 from lego_core.samplers.registry import SamplerOptions, build_sampler, is_learned, sampler_names, sampler_share
 from lego_core.samplers.thinning import WALL_WORLD_SPACING
 from lego_core.search import shortest_path
@@ -119,8 +120,8 @@ class BenchConfig(ConfigMixin):
             raise ValueError(f"sizes must be >= 1, got {list(self.sizes)}")
         if not (math.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
             raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
-        if self.decoder_precision not in ("float32", "bfloat16"):
-            raise ValueError(f"decoder_precision must be float32 or bfloat16, got {self.decoder_precision!r}")
+        if self.decoder_precision not in DECODER_PRECISIONS:
+            raise ValueError(f"decoder_precision must be one of {list(DECODER_PRECISIONS)}, got {self.decoder_precision!r}")
         if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
             raise ValueError(f"robot_radius must be >= 0, got {self.robot_radius}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):
@@ -246,11 +247,8 @@ def make_test_problems(cfg: BenchConfig, exclude_seeds: set[int], progress: bool
 def make_sampler(cfg: BenchConfig, name: str, domain):
     """The sampler of row ``name``: no fallback (a benchmark row must be what it says it is)."""
     base = base_sampler(name)
-    sampler = build_sampler(base, domain, model_path_for(cfg, base) if is_learned(base) else None,
-                            cfg.sampler_options())
-    if cfg.decoder_precision != "float32" and is_learned(base):
-        sampler.set_decoder_precision(cfg.decoder_precision)
-    return sampler
+    return build_sampler(base, domain, model_path_for(cfg, base) if is_learned(base) else None,
+                         cfg.sampler_options())
 
 
 def protocol_config(cfg: BenchConfig, share: float, anytime: bool) -> PlannerConfig:
@@ -260,7 +258,7 @@ def protocol_config(cfg: BenchConfig, share: float, anytime: bool) -> PlannerCon
     return PlannerConfig(num_samples=cfg.num_samples, sampler_ratio=share, connection_radius=cfg.connection_radius(),
                          anytime=anytime, timeout=cfg.time_budget if anytime else 60.0, shortcut=False,
                          goal_tolerance=0.0, seed=cfg.seed, roadmap="sampled",
-                         learned_radius_scale=cfg.learned_radius_scale)
+                         learned_radius_scale=cfg.learned_radius_scale, decoder_precision=cfg.decoder_precision)
 
 
 def run_sampler_row(cfg: BenchConfig, name: str, problems: list[TestProblem], ratio: float | None = None,

@@ -117,8 +117,6 @@ def learned_sampler_for(cfg: BenchConfig, name: str, domain):
         except Exception as exc:  # noqa: BLE001 - any reason a model does not apply is reported
             reasons.append(f"{path.name}: {type(exc).__name__}: {str(exc)[:160]}")
             continue
-        if cfg.decoder_precision != "float32":
-            sampler.set_decoder_precision(cfg.decoder_precision)
         return sampler, str(path), None
     return None, None, "; ".join(reasons) or f"no {name}_*.pt in {cfg.models_dir}"
 
@@ -129,7 +127,7 @@ def map_planner_config(cfg: BenchConfig, n: int, share: float, anytime: bool, ro
     return PlannerConfig(num_samples=n, sampler_ratio=share, connection_radius=cfg.radius or None,
                          anytime=anytime, timeout=cfg.time_budget if anytime else 60.0, shortcut=cfg.shortcut,
                          goal_tolerance=0.0, seed=cfg.seed, roadmap=roadmap,
-                         learned_radius_scale=cfg.learned_radius_scale)
+                         learned_radius_scale=cfg.learned_radius_scale, decoder_precision=cfg.decoder_precision)
 
 
 def _plan_all(planner, queries, seed: int) -> list[tuple[bool, float, float | None]]:

@@ -27,6 +27,7 @@ from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.domains.point2d import WorldConfig, generate_world
 from lego_core.graphs.map_roadmap import MapRoadmap
 from lego_core.planner import ROADMAPS, Planner, PlannerConfig, answered_by
+from lego_core.samplers.base import DECODER_PRECISIONS
 from lego_core.samplers.registry import SamplerOptions, choose_sampler, is_learned, sampler_names
 from lego_core.samplers.thinning import WALL_WORLD_SPACING
 
@@ -62,6 +63,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--learned-spacing", type=float, default=None,
                    help="keep learned nodes at least this far apart, thinned from 3x as many draws (default: "
                         "0.03 for --world-seed, as lego-bench; 0 for --map: on the depot map it only cost time)")
+    p.add_argument("--learned-radius-scale", type=float, default=DEFAULTS.learned_radius_scale,
+                   help="r-disc radius of learned nodes as a fraction of the roadmap's, in (0, 1] (default: the "
+                        "world's: 0.35 on a map, 1.0 in a generated wall world)")
+    p.add_argument("--decoder-precision", choices=DECODER_PRECISIONS, default=DEFAULTS.decoder_precision,
+                   help="precision of a CVAE sampler's decoder (bfloat16: faster where the CPU has it; the map "
+                        "model has no decoder)")
     p.add_argument("--num-samples", type=int, default=DEFAULTS.num_samples)
     p.add_argument("--radius", type=float, default=None, help="r-disc connection radius (default: PRM* radius)")
     p.add_argument("--timeout", type=float, default=DEFAULTS.timeout, help="seconds")
@@ -105,7 +112,8 @@ def main(argv=None) -> int:
         config = PlannerConfig(num_samples=args.num_samples, learned_ratio=args.learned_ratio,
                                connection_radius=args.radius, timeout=args.timeout, anytime=not args.no_anytime,
                                goal_tolerance=args.goal_tolerance, shortcut=args.shortcut, seed=args.seed,
-                               roadmap=args.roadmap)
+                               roadmap=args.roadmap, learned_radius_scale=args.learned_radius_scale,
+                               decoder_precision=args.decoder_precision)
     except (MapFileError, ValueError) as exc:
         print(f"lego-plan: {exc}", file=sys.stderr)
         return 2

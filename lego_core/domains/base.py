@@ -134,6 +134,11 @@ class Domain(ABC):
     #: (``graphs.map_roadmap``); occupancy grids have one.
     has_map_roadmap: bool = False
 
+    def preferred_learned_radius_scale(self) -> float:
+        """The r-disc radius of learned nodes as a fraction of the roadmap's that suits this domain
+        (``PlannerConfig.learned_radius_scale`` None takes it): 1.0, the paper's, by default."""
+        return 1.0
+
     def preferred_lazy_selector(self) -> str:
         """The LazySP edge selector (a name in ``lego_core.search.selectors.SELECTORS``) that suits
         this domain's edge checks; the planner's ``lazy_selector="auto"`` takes it. "incident":

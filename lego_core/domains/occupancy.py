@@ -17,8 +17,20 @@ from lego_core.domains.map_files import load_map_yaml
 from lego_core.geometry.grid import BlockedGrid
 
 
+#: ``OccupancyGridDomain.preferred_learned_radius_scale``: learned nodes on a map join within 0.35
+#: of the roadmap's radius (the maps benchmark's value). Measured with the shipped map model on
+#: depot and tb3_sandbox (N = 200 / 500 / 1000, interleaved with 1.0): the mean path cost within
+#: 1 % of 1.0's and the query faster (docs/measurements.md, "Session 6: learned map query").
+MAP_LEARNED_RADIUS_SCALE = 0.35
+
+
 class OccupancyGridDomain(Domain):
     name = "occupancy"
+
+    def preferred_learned_radius_scale(self) -> float:
+        """``MAP_LEARNED_RADIUS_SCALE``: a learned model clusters its nodes by walls, where the full
+        radius gives each one many short blocked edges for LazySP to check."""
+        return MAP_LEARNED_RADIUS_SCALE
 
     def __init__(self, data: np.ndarray, resolution: float, origin=(0.0, 0.0, 0.0),
                  robot_radius: float = 0.0, occupied_threshold: int = 65, allow_unknown: bool = False,

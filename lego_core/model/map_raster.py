@@ -138,6 +138,56 @@ def query_features(raster: MapRaster, start, goal, centres: np.ndarray | None = 
     return out
 
 
+def fold_coefficients(coef: np.ndarray) -> np.ndarray:
+    """float32 (5, n) per-block coefficients for ``query_logits``, folded once per map from the
+    network's (len(QUERY_FEATURES), n): with a = log1p(max(ds, dg)), b = log1p(min(ds, dg)),
+    log1p(ds) + log1p(dg) = a + b and |log1p(ds) - log1p(dg)| = a - b, so the logit is
+    c0 + e (c1 + c2 e / 4) + (c3 + c4) a + (c3 - c4 + c5) b. Rows: c0, c1, c2 / 4, c3 + c4, c3 - c4 + c5."""
+    c = np.asarray(coef, np.float32)
+    return np.ascontiguousarray(np.stack([c[0], c[1], c[2] * np.float32(0.25), c[3] + c[4], c[3] - c[4] + c[5]]))
+
+
+def query_logits(centres: np.ndarray, folded: np.ndarray, robot_radius: float, start, goal) -> np.ndarray:
+    """float32 (n,) logits of the blocks with ``centres`` (robot radii, (2, n) or (n, 2) as
+    ``scaled_centres``; (2, n) contiguous rows are faster) for a query: the dot product of
+    ``query_features`` with the coefficients, computed from ``fold_coefficients``' rows in a few
+    in-place passes (one log1p fewer, no (6, n) array; distances as sqrt of squares: numpy's
+    float32 ``hypot`` is ~5x slower than that here). Equal to ``(coef * query_features(...)).sum(0)``
+    to float32 rounding (tests/unit/test_map_model.py). Per depot query (39645 blocks): 0.64 ->
+    0.2 ms, docs/measurements.md "Session 6: learned map query"."""
+    cx, cy = (centres[0], centres[1]) if centres.shape[0] == 2 else (centres[:, 0], centres[:, 1])
+    r = float(robot_radius)
+    s = (np.asarray(start, np.float64) / r).astype(np.float32)
+    g = (np.asarray(goal, np.float64) / r).astype(np.float32)
+
+    def dist(p):
+        dx = cx - p[0]
+        dy = cy - p[1]
+        dx *= dx
+        dy *= dy
+        dx += dy
+        return np.sqrt(dx, out=dx)
+
+    ds, dg = dist(s), dist(g)
+    e = ds + dg
+    e -= np.float32(np.hypot(*(g - s)))
+    np.maximum(e, np.float32(0), out=e)
+    np.log1p(e, out=e)
+    hi = np.maximum(ds, dg)
+    lo = np.minimum(ds, dg, out=ds)
+    np.log1p(hi, out=hi)
+    np.log1p(lo, out=lo)
+    out = folded[2] * e
+    out += folded[1]
+    out *= e
+    out += folded[0]
+    hi *= folded[3]
+    out += hi
+    lo *= folded[4]
+    out += lo
+    return out
+
+
 def scaled_centres(raster: MapRaster) -> np.ndarray:
     """float32 (n_c, 2) candidate block centres in robot radii (``query_features``' ``centres``)."""
     return (raster.block_centres() / raster.robot_radius).astype(np.float32)

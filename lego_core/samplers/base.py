@@ -9,6 +9,11 @@ import numpy as np
 
 from lego_core.problem import Problem
 
+#: Precisions a learned sampler's neural decoder may run in (``Sampler.set_decoder_precision``;
+#: samplers/learned.py DECODER_PRECISIONS holds each one's self-check tolerance); here, without
+#: torch, so that configs (PlannerConfig.decoder_precision) can check a name.
+DECODER_PRECISIONS = ("float32", "bfloat16")
+
 
 @dataclass
 class SampleResult:
@@ -58,9 +63,12 @@ class Sampler(ABC):
         return n_s, num_samples - n_s
 
     def set_decoder_precision(self, precision: str) -> str:
-        """Run a neural decoder in ``precision`` if this sampler has one (the CVAE sampler does);
-        returns the precision in use. Samplers without one (classic ones, the map model, whose
-        per-query work is numpy) compute in float32/float64 and return "float32"."""
+        """Run a neural decoder in ``precision`` (one of DECODER_PRECISIONS) if this sampler has one
+        (the CVAE sampler does); returns the precision in use. Samplers without one (classic ones,
+        the map model, whose per-query work is numpy) compute in float32/float64 and return
+        "float32". ``Planner`` calls it with its ``PlannerConfig.decoder_precision``."""
+        if precision not in DECODER_PRECISIONS:
+            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
         return "float32"
 
     def describe(self) -> dict:

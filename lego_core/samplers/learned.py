@@ -30,6 +30,7 @@ from torch import nn
 
 from lego_core.model.checkpoint import CheckpointError, LoadedModel, load_checkpoint
 from lego_core.problem import Problem
+from lego_core.samplers.base import DECODER_PRECISIONS as PRECISION_NAMES
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.thinning import thin_to
 
@@ -62,6 +63,7 @@ def map_fingerprint(domain) -> str:
 #: normalized coordinates (its draws spread 0.05-0.1), but the draws are no longer the float32 ones.
 #: Unavailable or out of tolerance: the float32 path (``_DecoderKernel.precision`` says which).
 DECODER_PRECISIONS = {"float32": (1e-5, 1e-6), "bfloat16": (0.05, 0.02)}
+assert tuple(DECODER_PRECISIONS) == PRECISION_NAMES, "samplers/base.py DECODER_PRECISIONS must name the same"
 
 
 class _DecoderKernel:
@@ -194,6 +196,8 @@ class LearnedSampler(Sampler):
         self._y_mean = np.asarray(model.y_norm.mean, np.float32)
         self._y_std = np.asarray(model.y_norm.std, np.float32)
         self._kernel = _DecoderKernel(model.model.decoder, model.config.latent_dim, self._x_mean, self._x_std)
+        self._precision_asked = "float32"
+        self._kernel_lock = threading.Lock()
         self.last_note = ""
         # CNN features of each world's occupancy grid (worlds are immutable; a robot plans many
         # queries on one map). Weak keys: a world that is gone takes its entry with it.
@@ -202,10 +206,17 @@ class LearnedSampler(Sampler):
 
     def set_decoder_precision(self, precision: str) -> str:
         """Run the decoder in ``precision`` (a key of DECODER_PRECISIONS); returns the precision in
-        use (float32 when the faster one is unavailable here or disagrees with the model)."""
-        self._kernel = _DecoderKernel(self.loaded.model.decoder, self.loaded.config.latent_dim, self._x_mean,
-                                      self._x_std, precision=precision)
-        return self._kernel.precision
+        use (float32 when the faster one is unavailable here or disagrees with the model). Asking
+        again for the precision last asked for keeps the kernel (every ``Planner`` on this sampler
+        asks once, with its config's)."""
+        if precision not in DECODER_PRECISIONS:
+            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
+        with self._kernel_lock:
+            if precision != self._precision_asked:
+                self._kernel = _DecoderKernel(self.loaded.model.decoder, self.loaded.config.latent_dim,
+                                              self._x_mean, self._x_std, precision=precision)
+                self._precision_asked = precision
+            return self._kernel.precision
 
     @torch.inference_mode()
     def decode(self, condition: np.ndarray, n: int, rng: np.random.Generator, domain=None) -> np.ndarray:

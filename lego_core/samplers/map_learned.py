@@ -22,7 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lego_core.model.checkpoint import CheckpointError
-from lego_core.model.map_raster import MapRaster, query_features, rasterize, scaled_centres
+from lego_core.model.map_raster import MapRaster, fold_coefficients, query_logits, rasterize, scaled_centres
 from lego_core.problem import Problem
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.thinning import thin_to
@@ -35,6 +35,21 @@ class MapFeatures:
     raster: MapRaster
     centres: np.ndarray  # float32 (n_c, 2): candidate block centres in robot radii
     coef: np.ndarray  # float32 (len(QUERY_FEATURES), n_c)
+    #: what a query reads: the centres as two contiguous rows, the coefficients folded (map_raster.query_logits)
+    centre_rows: np.ndarray = None  # float32 (2, n_c)
+    folded: np.ndarray = None  # float32 (5, n_c)
+
+    def __post_init__(self):
+        if self.centre_rows is None:
+            object.__setattr__(self, "centre_rows", np.ascontiguousarray(self.centres.T))
+        if self.folded is None:
+            object.__setattr__(self, "folded", fold_coefficients(self.coef))
+
+    def weights(self, start, goal) -> np.ndarray:
+        """float32 unnormalized probabilities of the candidate blocks for a query (max 1)."""
+        w = query_logits(self.centre_rows, self.folded, self.raster.robot_radius, start, goal)
+        w -= w.max()
+        return np.exp(w, out=w)
 
 
 class MapLearnedSampler(Sampler):
@@ -73,16 +88,14 @@ class MapLearnedSampler(Sampler):
     def density(self, problem: Problem) -> tuple[MapFeatures, np.ndarray]:
         """(the map's features, the query's probability of each candidate block)."""
         f = self.features(problem.domain)
-        phi = query_features(f.raster, problem.start, problem.goal, centres=f.centres)
-        logits = np.einsum("qn,qn->n", f.coef, phi)
-        p = np.exp(logits - logits.max())
-        return f, p / p.sum()
+        w = f.weights(problem.start, problem.goal)
+        return f, w / w.sum(dtype=np.float64)
 
     def _sample(self, problem: Problem, n: int, rng: np.random.Generator):
-        if len(self.features(problem.domain).raster.candidates) == 0:  # no free cell: nothing to draw
+        f = self.features(problem.domain)
+        if len(f.raster.candidates) == 0:  # no free cell: nothing to draw
             return np.zeros((0, 2)), 0
-        f, p = self.density(problem)
-        cdf = np.cumsum(p)
+        cdf = np.cumsum(f.weights(problem.start, problem.goal), dtype=np.float64)  # unnormalized: u * cdf[-1]
 
         def draw(k: int) -> np.ndarray:
             which = np.minimum(np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right"), len(cdf) - 1)

@@ -162,6 +162,8 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
         "planning_timeout": (math.nan, ""),
         "learned_min_spacing": (-0.1, ""),
         "reply_retry_timeout": (-1.0, ""),
+        "learned_radius_scale": (1.5, ""),
+        "decoder_precision": ("float16", "unknown decoder_precision"),
     }
     for name, (value, words) in rejected.items():
         (res,) = set_params(h, **{name: value})
@@ -170,7 +172,13 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
     values = get_params(h, list(rejected))
     assert values == {"robot_radius": 0.2, "num_samples": 300, "sampler": "uniform", "frame_id": "map",
                       "learned_ratio": 0.3, "planning_timeout": 3.0, "learned_min_spacing": 0.0,
-                      "reply_retry_timeout": 10.0}
+                      "reply_retry_timeout": 10.0, "learned_radius_scale": 0.0, "decoder_precision": "float32"}
+    # planner parameters: accepted, the planner is rebuilt with them (planner_config below)
+    assert all(r.successful for r in set_params(h, learned_radius_scale=0.5, decoder_precision="bfloat16"))
+    assert get_params(h, ["learned_radius_scale", "decoder_precision"]) == {"learned_radius_scale": 0.5,
+                                                                            "decoder_precision": "bfloat16"}
+    assert h.session.call(h.plan_path, request()).error_code == 0
+    assert all(r.successful for r in set_params(h, learned_radius_scale=0.0, decoder_precision="float32"))
 
     # query parameters: no rebuild, used by the next request
     assert all(r.successful for r in set_params(h, num_samples=150, path_resolution=0.25))
@@ -178,6 +186,19 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
     assert resp.stats.num_learned_nodes == 150
     gaps = np.linalg.norm(np.diff([[p.pose.position.x, p.pose.position.y] for p in resp.path.poses], axis=0), axis=1)
     assert gaps.max() <= 0.25 + 1e-9 and gaps.max() > 0.1
+
+
+def test_planner_parameters_reach_the_planner_config():
+    from lego_planner_ros.params import Settings, validate
+    from lego_planner_ros.world import planner_config
+
+    cfg = planner_config(Settings().with_values({"learned_radius_scale": 0.5, "decoder_precision": "bfloat16"}))
+    assert (cfg.learned_radius_scale, cfg.decoder_precision) == (0.5, "bfloat16")
+    default = planner_config(Settings())  # 0.0: the map's own scale (0.35)
+    assert (default.learned_radius_scale, default.decoder_precision) == (None, "float32")
+    assert "unknown decoder_precision 'float16'" in validate("decoder_precision", "float16")
+    assert "must be in [0.0, 1.0]" in validate("learned_radius_scale", 1.5)
+    assert "finite" in validate("learned_radius_scale", math.nan)
 
 
 def test_learned_sampler_falls_back_to_halton(node):

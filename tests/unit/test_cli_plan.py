@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 import lego_core
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -93,3 +95,32 @@ def test_summary_line_says_what_answered():
     assert grid.startswith("grid search (cold map): 12 cells") and "4.0 ms" in grid
     lazy = _search_summary({"num_nodes": 500, "num_edges": 9000, "edges_checked": 120, "search_iterations": 3})
     assert lazy == "roadmap: 500 nodes, 9000 edges, 120 checked, 3 lazy iterations, 0 densification rounds"
+
+
+def test_learned_radius_scale_and_decoder_precision_reach_the_planner(monkeypatch, capsys, tmp_path):
+    from lego_core.cli import plan as plan_cli
+
+    seen = []
+
+    class Recording(plan_cli.Planner):
+        def __init__(self, domain, sampler=None, config=None, **kw):
+            super().__init__(domain, sampler, config, **kw)
+            seen.append((config, self.learned_radius_scale()))
+
+    monkeypatch.setattr(plan_cli, "Planner", Recording)
+    common = ["--world-seed", "3", "--start", "0.1", "0.1", "--goal", "0.9", "0.9", "--sampler", "halton"]
+    assert plan_cli.main(common + ["--learned-radius-scale", "0.5", "--decoder-precision", "bfloat16"]) == 0
+    cfg, scale = seen[-1]
+    assert (cfg.learned_radius_scale, cfg.decoder_precision, scale) == (0.5, "bfloat16", 0.5)
+    assert plan_cli.main(common) == 0  # defaults: the world's scale (a wall world: the paper's 1.0)
+    assert (seen[-1][0].learned_radius_scale, seen[-1][0].decoder_precision, seen[-1][1]) == (None, "float32", 1.0)
+    assert plan_cli.main(["--map", str(ROOT / "maps" / "depot.yaml"), "--start", "2", "2", "--goal", "25", "12",
+                          "--robot-radius", "0.2", "--sampler", "halton"]) == 0
+    assert seen[-1][1] == 0.35  # on a map: the map's default
+    capsys.readouterr()
+    n = len(seen)
+    assert plan_cli.main(common + ["--learned-radius-scale", "1.5"]) == 2
+    assert "learned_radius_scale must lie in (0, 1]" in capsys.readouterr().err and len(seen) == n
+    with pytest.raises(SystemExit):  # argparse: not one of the choices
+        plan_cli.main(common + ["--decoder-precision", "float16"])
+    assert "invalid choice: 'float16'" in capsys.readouterr().err

@@ -26,7 +26,10 @@ CONFIGS = [PlannerConfig, ExtractionConfig, DatasetConfig, CVAEConfig, BenchConf
 NODE_TO_PLANNER = {"num_samples": "num_samples", "learned_ratio": "learned_ratio",
                    "connection_radius": "connection_radius", "planning_timeout": "timeout", "anytime": "anytime",
                    "densify_batch": "densify_batch", "seed": "seed", "shortcut": "shortcut", "roadmap": "roadmap",
-                   "cold_grid_max_cells": "cold_grid_max_cells"}
+                   "cold_grid_max_cells": "cold_grid_max_cells", "learned_radius_scale": "learned_radius_scale",
+                   "decoder_precision": "decoder_precision"}
+#: node parameters whose 0.0 means PlannerConfig's None (the PRM* radius; the domain's scale).
+ZERO_IS_NONE = {"connection_radius", "learned_radius_scale"}
 #: node parameters that are no PlannerConfig default, and why.
 NODE_ONLY = {"tolerance": "metres on a robot's map; PlannerConfig's 0 keeps goals exact in any units",
              "use_final_approach_orientation": "the published path", "autostart": "ROS lifecycle",
@@ -98,7 +101,7 @@ def test_node_parameters_and_planner_defaults_agree():
     defaults = PlannerConfig()
     for param, field in NODE_TO_PLANNER.items():
         want = getattr(defaults, field)
-        assert (values[param] or None if field == "connection_radius" else values[param]) == want, param
+        assert (values[param] or None if field in ZERO_IS_NONE else values[param]) == want, param
     assert values["learned_min_spacing"] == SamplerOptions().min_spacing
     assert defaults.shortcut is True  # lego-bench turns it off explicitly (its protocol)
 
@@ -148,5 +151,5 @@ def test_node_parameter_table_defaults_are_the_planner_defaults():
     defaults = PlannerConfig()
     for param, field in NODE_TO_PLANNER.items():
         default = SPEC_BY_NAME[param].default
-        assert (default or None if field == "connection_radius" else default) == getattr(defaults, field), param
+        assert (default or None if field in ZERO_IS_NONE else default) == getattr(defaults, field), param
     assert (LEARNED_SAMPLERS, SAMPLERS) == (learned_names(), sampler_names())

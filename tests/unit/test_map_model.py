@@ -10,7 +10,7 @@ from lego_core.domains import map_generators as mg
 from lego_core.model.checkpoint import CheckpointError, checkpoint_format
 from lego_core.model.map_checkpoint import FORMAT, load_map_model, model_range, save_map_model, widen_range
 from lego_core.model.map_fcn import MapFCNConfig
-from lego_core.model.map_raster import CHANNELS, QUERY_FEATURES, rasterize
+from lego_core.model.map_raster import CHANNELS, QUERY_FEATURES, query_features, rasterize
 from lego_core.model.map_train import (MapProblem, evaluate, target_distribution, train_map_model,
                                        world_material)
 from lego_core.problem import Problem
@@ -120,8 +120,12 @@ def test_samples_on_a_map_size_it_never_saw(trained):
     b = choice.sampler.sample(problem, 200, np.random.default_rng(5))
     assert a.states.shape == (200, 2) and d.is_valid(a.states).all() and a.rejected == 0
     assert np.array_equal(a.states, b.states)  # a function of the generator
-    _, p = choice.sampler.density(problem)
+    f, p = choice.sampler.density(problem)
     assert np.isclose(p.sum(), 1.0) and p.max() > 2 * p.min()  # a density, not uniform
+    # the folded per-query logits are the model's linear form in the query features
+    logits = (f.coef * query_features(f.raster, problem.start, problem.goal, centres=f.centres)).sum(0)
+    want = np.exp(logits - logits.max())
+    assert np.allclose(p, want / want.sum(), rtol=1e-4, atol=1e-7 * want.max() / want.sum())
     spaced = choose_sampler("lego", d, path, options=SamplerOptions(min_spacing=0.3)).sampler
     spread = spaced.sample(problem, 50, np.random.default_rng(1))
     assert len(spread.states) == 50 and d.is_valid(spread.states).all()
@@ -163,6 +167,11 @@ def test_shipped_map_model_serves_both_nav2_maps():
         assert len(res.states) == 100 and d.is_valid(res.states).all()
         # the maps benchmark asks every learned sampler for a cheaper decoder; this one has none
         assert choice.sampler.set_decoder_precision("bfloat16") == "float32"
+        # on a map the learned nodes join within 0.35 of the radius unless the config says otherwise
+        from lego_core.planner import Planner, PlannerConfig
+
+        assert Planner(d, choice.sampler).learned_radius_scale() == 0.35
+        assert Planner(d, choice.sampler, PlannerConfig(learned_radius_scale=1.0)).learned_radius_scale() == 1.0
 
 
 def test_lego_train_maps_fine_tunes_from_init_and_records_provenance(trained, tmp_path):

@@ -209,6 +209,27 @@ def test_bfloat16_decoder_stays_close_to_float32(tiny_2d_models):
         sampler.set_decoder_precision("int4")
 
 
+def test_planner_config_sets_the_decoder_precision_and_the_domain_picks_the_radius_scale(tiny_2d_models):
+    sampler = load_learned_sampler(tiny_2d_models / "lego_2d.pt", WORLD)
+    fast = Planner(WORLD, sampler, PlannerConfig(decoder_precision="bfloat16"))
+    assert fast.decoder_precision in ("bfloat16", "float32")  # float32 where this CPU refuses bfloat16
+    assert sampler._kernel.precision == fast.decoder_precision
+    kernel = sampler._kernel
+    Planner(WORLD, sampler, PlannerConfig(decoder_precision="bfloat16"))
+    assert sampler._kernel is kernel  # asked again for the same precision: the kernel is kept
+    assert Planner(WORLD, sampler, PlannerConfig()).decoder_precision == "float32"  # the default
+    assert sampler._kernel.precision == "float32"
+    with pytest.raises(ValueError, match="decoder_precision must be one of \\['float32', 'bfloat16'\\]"):
+        PlannerConfig(decoder_precision="float16")
+    # learned_radius_scale None (default): the domain's; the 2D wall worlds keep the paper's 1.0
+    assert PlannerConfig().learned_radius_scale is None
+    assert Planner(WORLD, sampler).learned_radius_scale() == 1.0
+    assert Planner(WORLD, sampler, PlannerConfig(learned_radius_scale=0.5)).learned_radius_scale() == 0.5
+    for bad in (0.0, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="learned_radius_scale must lie in \\(0, 1\\]"):
+            PlannerConfig(learned_radius_scale=bad)
+
+
 def test_maps_family_is_registered_for_the_benchmark_only():
     from lego_core.data.problems import WorldSpec
     from lego_core.domains.registry import domain_entry
