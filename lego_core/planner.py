@@ -452,14 +452,13 @@ class Planner:
         tr = time.perf_counter()
         kinds = np.concatenate([np.full(len(states), VertexKind.SAMPLED, dtype=np.int8),
                                 np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
-        radius = None
         scale = self.learned_radius_scale()
-        if scale < 1 and self.sampler.learned and len(states):
-            # learned nodes join within their radius, start and goal within the full one (one call:
-            # ~0.2 ms less a query than one call per radius on depot, docs/measurements.md "Session 6")
-            radius = np.full(len(kinds), rm.radius)
-            radius[:len(states)] *= scale
-        new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost, radius=radius)
+        if scale < 1 and self.sampler.learned and len(states):  # learned nodes: their radius
+            new = np.concatenate([
+                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * scale),
+                rm.add_vertices(np.vstack([start[None], goal[None]]), kinds[-2:], cost_fn=d.edge_cost)])
+        else:
+            new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
         s_idx, g_idx = int(new[-2]), int(new[-1])
         stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly

@@ -16,8 +16,10 @@
     cold by nature; their paths shortcut by the same rule, its time added), ``grid8`` (8-connected
     Dijkstra of ``search.grid_search``, scipy's C code, cell graph built before timing: the plain
     grid search baseline; whole-component search, no A* early exit), ``grid16`` (the optimum
-    itself, its time: what exactness costs) and ``map-roadmap`` (the planner's default roadmap,
-    ``graphs.map_roadmap``, built before timing; the build time is in the panel).
+    itself, its time: what exactness costs), ``grid8-early-exit`` (the plain grid search a user
+    would write, stopping at the goal: ``GRID_EARLY_EXIT``; not A*, which scipy and skimage lack) and
+    ``map-roadmap`` (the planner's default roadmap, ``graphs.map_roadmap``, built before timing;
+    the build time is in the panel).
     A learned sampler uses the first model of ``models_dir/<name>_*.pt`` (or ``--model``) that
     loads for the map (the range / fingerprint checks of ``load_learned_sampler``); where none does
     its rows say ``status: "no model"`` with the reasons, and carry no numbers.
@@ -43,7 +45,16 @@ from lego_core.bench.stats import mean_or_none, median_or_none, wilson_interval
 from lego_core.samplers.registry import build_sampler, is_learned, sampler_share
 
 #: Peers of the maps family that are not OMPL planners.
-MAP_BASELINES = ("grid8", "grid16", "map-roadmap")
+MAP_BASELINES = ("grid8", "grid16", "grid8-early-exit", "map-roadmap")
+#: The plain grid search row (issue 13 item 4's "grid A*"): ``search.grid_search.corridor_grid_path``,
+#: with ``early_exit_grid_path`` where that finds none. Not A*: skimage's MCP_Geometric is Dijkstra
+#: that stops when it settles the goal's cell (no heuristic; scipy and skimage have no grid A*).
+GRID_EARLY_EXIT = "grid8-early-exit"
+GRID_EARLY_EXIT_NOTE = ("8-connected early-exit grid search: skimage MCP_Geometric (Dijkstra stopping at the goal, "
+                        "no A* heuristic) on a 2x2-coarse grid, then scipy Dijkstra on the fine cells of that "
+                        "corridor (8-connected, no corner cuts); where the corridor holds no path, 4-connected "
+                        "MCP on the whole grid. Cell path, not shortcut; nothing per map built before timing "
+                        "but the 4-connected MCP object")
 
 
 def row_names(cfg: BenchConfig, anytime_only: bool) -> list[str]:
@@ -164,7 +175,8 @@ def map_sampler_rows(cfg: BenchConfig, tm, queries, progress: bool) -> list[dict
 
 
 def map_baseline_rows(cfg: BenchConfig, tm, queries) -> tuple[list[dict], dict]:
-    """grid8, grid16 and the map roadmap; returns the rows and the one-time build times."""
+    """grid8, grid16, the early-exit grid search and the map roadmap; returns the rows and the
+    one-time build times."""
     from lego_core.graphs.map_roadmap import MapRoadmap
     from lego_core.planner import Planner
     from lego_core.search.grid_search import grid_shortest_path
@@ -181,12 +193,39 @@ def map_baseline_rows(cfg: BenchConfig, tm, queries) -> tuple[list[dict], dict]:
             outcomes.append((g.success, time.perf_counter() - t, g.cost / q.optimum if g.success else None))
         rows.append(summarize(f"grid{conn}", "peer", None, outcomes,
                               note="the optimum" if conn == OPTIMUM_CONNECTIVITY else "scipy Dijkstra"))
+    rows.append(early_exit_grid_row(d, queries, builds))
     t0 = time.perf_counter()
     MapRoadmap.of(d)
     builds["map_roadmap_s"] = time.perf_counter() - t0
     planner = Planner(d, None, map_planner_config(cfg, 500, 1.0, True, roadmap="map"))
     rows.append(summarize("map-roadmap", "peer", None, _plan_all(planner, queries, cfg.seed)))
     return rows, builds
+
+
+def early_exit_grid_row(domain, queries, builds: dict | None = None) -> dict:
+    """The ``GRID_EARLY_EXIT`` row: each query timed alone (its coarse grid and corridor are per
+    query by design); the whole-grid 4-connected MCP object of the fallback is made before timing
+    (its time in ``builds["grid_early_exit_mcp_s"]``). A path the domain's exact edge test rejects
+    counts as a failure."""
+    from lego_core.search.grid_search import corridor_grid_path, early_exit_grid_path
+
+    q0 = queries[0]
+    t0 = time.perf_counter()
+    early_exit_grid_path(domain, q0.start, q0.goal)  # makes the cached MCP object
+    if builds is not None:
+        builds["grid_early_exit_mcp_s"] = time.perf_counter() - t0
+    outcomes, fallbacks = [], 0
+    for q in queries:
+        t = time.perf_counter()
+        g = corridor_grid_path(domain, q.start, q.goal)
+        if not g.success:
+            fallbacks += 1
+            g = early_exit_grid_path(domain, q.start, q.goal)
+        elapsed = time.perf_counter() - t
+        ok = g.success and bool(domain.edges_valid(g.path[:-1], g.path[1:]).all())
+        outcomes.append((ok, elapsed, g.cost / q.optimum if ok else None))
+    return summarize(GRID_EARLY_EXIT, "peer", None, outcomes, note=GRID_EARLY_EXIT_NOTE,
+                     corridor_fallbacks=fallbacks)
 
 
 def map_peer_rows(cfg: BenchConfig, tm, queries, workers: int, progress: bool) -> list[dict]:

@@ -109,25 +109,16 @@ class Roadmap:
         return tree
 
     def add_vertices(self, points: np.ndarray, kind: VertexKind | np.ndarray = VertexKind.SAMPLED, cost_fn=None,
-                     radius: float | np.ndarray | None = None) -> np.ndarray:
+                     radius: float | None = None) -> np.ndarray:
         """Append vertices and connect them (to everything, and to each other) by the r-disc rule.
 
-        ``kind``: one VertexKind for all points, or one per point. ``radius``: the roadmap's
-        (None), one for all points, or one per point: a new point joins old vertices within its
-        own radius and another new point within the larger of their two (so one call with the
-        learned nodes' smaller radius and start and goal's full one gives the edges of two calls,
-        learned nodes first: tests/unit/test_graphs.py). Returns the new vertices' indices.
-        Existing edges, and their status, are untouched; the new edges are appended (new-old
+        ``kind``: one VertexKind for all points, or one per point. Returns the new vertices'
+        indices. Existing edges, and their status, are untouched; the new edges are appended (new-old
         pairs, then new-new pairs, each edge once).
         """
         dim = self.vertices.shape[1] if self.vertices.ndim == 2 and self.vertices.shape[1] else np.shape(points)[-1]
         points = np.asarray(points, dtype=float).reshape(-1, dim)
-        per_point = radius is not None and np.ndim(radius) > 0
-        if per_point:
-            radii = np.broadcast_to(np.asarray(radius, dtype=float), (len(points),))
-            if len(points) and np.all(radii == radii[0]):
-                radius, per_point = float(radii[0]), False
-        r = self.radius if radius is None else (float(radii.max()) if per_point and len(points) else radius)
+        r = self.radius if radius is None else radius
         n_old = len(self.vertices)
         new_idx = np.arange(n_old, n_old + len(points))
         if len(points) == 0:
@@ -144,15 +135,11 @@ class Roadmap:
         if n_old:
             old_tree = self._tree if self._tree is not None and self._tree.n == n_old else neighbour_tree(self.vertices, self.periodicity)
             hits = new_tree.sparse_distance_matrix(old_tree, r, output_type="ndarray")
-            if per_point:  # within the new point's own radius
-                hits = hits[hits["v"] <= radii[hits["i"]]]
             parts_i.append(hits["j"].astype(np.int64))  # old < new
             parts_j.append(hits["i"].astype(np.int64) + n_old)
         if len(points) > 1:
             hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
             keep = hits["j"] < hits["i"]  # each new-new pair once
-            if per_point:  # within the larger radius of the two
-                keep &= hits["v"] <= np.maximum(radii[hits["i"]], radii[hits["j"]])
             parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
             parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
         # (with output_type="ndarray", sparse_distance_matrix keeps zero distances: coincident

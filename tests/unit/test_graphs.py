@@ -93,31 +93,6 @@ def test_add_vertices_against_a_kept_tree_with_per_point_kinds():
     assert set(map(tuple, kept.edges.tolist())) == _brute_force_pairs(np.vstack([v, extra, more]), 0.1)
 
 
-def test_add_vertices_with_per_point_radii_equals_one_call_per_radius():
-    """One call with the learned nodes' smaller radius and start/goal's full one (the planner's)
-    gives the edge set of two calls: learned nodes first at their radius, then start and goal."""
-    v = halton_points(300, [0, 0], [1, 1], seed=5)
-    pts = np.random.default_rng(2).random((42, 2))
-    pts[0] = v[10]  # coincident with an old vertex
-    r, small = 0.12, 0.12 * 0.35
-    two, one = Roadmap.rdisc(v, r), Roadmap.rdisc(v, r)
-    one.index_vertices()
-    two.add_vertices(pts[:40], VertexKind.SAMPLED, radius=small)
-    two.add_vertices(pts[40:], VertexKind.START, radius=r)
-    radii = np.full(42, r)
-    radii[:40] = small
-    assert one.add_vertices(pts, VertexKind.SAMPLED, radius=radii).tolist() == list(range(300, 342))
-    assert set(map(tuple, one.edges.tolist())) == set(map(tuple, two.edges.tolist()))
-    assert len(one.edges) == len(two.edges) and (one.edges[:, 0] < one.edges[:, 1]).all()
-    learned_old = (one.edges[:, 1] >= 300) & (one.edges[:, 1] < 340) & (one.edges[:, 0] < 300)
-    lengths = np.linalg.norm(one.vertices[one.edges[:, 0]] - one.vertices[one.edges[:, 1]], axis=1)
-    assert learned_old.any() and lengths[learned_old].max() <= small
-    assert lengths.max() > small  # start / goal keep the full radius
-    same = Roadmap.rdisc(v, r)  # equal radii: the plain path
-    same.add_vertices(pts, radius=np.full(42, r))
-    assert set(map(tuple, same.edges.tolist())) == _brute_force_pairs(np.vstack([v, pts]), r)
-
-
 def test_add_vertex_coincident_with_existing_vertex_gets_an_edge():
     v = halton_points(50, [0, 0], [1, 1], seed=3)
     rm = Roadmap.rdisc(v, 0.3)

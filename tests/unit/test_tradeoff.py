@@ -93,9 +93,16 @@ def test_maps_run_writes_schema_table_and_plot_and_reports_no_model(tmp_path, ca
     assert panel["name"] == "maze@900001" and panel["num_problems"] == 3 and panel["build_s"]["map_roadmap_s"] > 0
     methods = [(x["method"], x["num_samples"]) for x in panel["rows"]]
     assert methods == [("halton+anytime", 60), ("halton+anytime", 120), ("lego+anytime", 60), ("lego+anytime", 120),
-                       ("grid8", None), ("grid16", None), ("map-roadmap", None)]
+                       ("grid8", None), ("grid16", None), ("grid8-early-exit", None), ("map-roadmap", None)]
     for x in panel["rows"]:
         assert set(ROW_KEYS) <= set(x)
+    # the plain grid search row: timed per query, a valid path, cost over the optimum like the others
+    early = next(x for x in panel["rows"] if x["method"] == "grid8-early-exit")
+    assert early["kind"] == "peer" and early["status"] == "ok" and early["n"] == 3
+    assert early["success_rate"] == 1.0 and early["normalized_cost_mean"] >= 1.0 - 1e-9
+    assert early["plan_time_s_median"] > 0 and "no A* heuristic" in early["note"] and early["corridor_fallbacks"] >= 0
+    assert panel["build_s"]["grid_early_exit_mcp_s"] > 0
+    assert "grid8-early-exit" in panel["analysis"]["time_to_near_optimal"]  # the dominance report sees it
     lego = [x for x in panel["rows"] if x["method"] == "lego+anytime"]
     assert all(x["status"] == "no model" and x["success_rate"] is None and "lego_" in x["reason"] for x in lego)
     grid16 = next(x for x in panel["rows"] if x["method"] == "grid16")
@@ -104,7 +111,7 @@ def test_maps_run_writes_schema_table_and_plot_and_reports_no_model(tmp_path, ca
     assert all(x["success_rate"] == 1.0 and x["normalized_cost_mean"] > 0.8 for x in halton)
     assert panel["analysis"]["lego_first_to_near_optimal"] is None  # no lego row ran
     md = (out / "t.md").read_text()
-    assert "| method | N |" in md and "no model" in md and "tradeoff.png" in md
+    assert "| method | N |" in md and "no model" in md and "tradeoff.png" in md and "| grid8-early-exit |" in md
     assert (out / "tradeoff.png").stat().st_size > 20_000
     printed = capsys.readouterr().out
     assert "maze@900001" in printed and "time to mean cost <= 1.05" in printed
