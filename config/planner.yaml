@@ -33,12 +33,14 @@
     # r-disc radius in metres; 0.0 = the PRM* radius for the roadmap's size.
     connection_radius: 0.0
     # Learned nodes join within this fraction of that radius (start, goal and Halton nodes: all of
-    # it); 0.0 = the map's default, 0.35: with the shipped map model on depot and tb3_sandbox the
-    # same path cost as 1.0 (the paper's) in less time (docs/measurements.md, "Session 6").
+    # it); 0.0 = the map's default, 0.5: with the shipped map model on depot and tb3_sandbox the
+    # mean path cost within 1 % of 1.0's (the paper's) in 1.4-1.9x less CPU time (docs/measurements.md,
+    # "Session 6: learned map query").
     learned_radius_scale: 0.0
-    # A CVAE model's decoder: float32 (its own draws) or bfloat16 (faster where the CPU has it,
-    # draws within 1e-3 of float32's); the map model has no decoder.
-    decoder_precision: float32
+    # A CVAE model's decoder: bfloat16 (the same path costs on depot, 7-14 % less CPU a query;
+    # float32 where the CPU has no bfloat16; draws within 1e-3 of float32's) or float32 (the
+    # model's own draws). The map model has no decoder.
+    decoder_precision: bfloat16
     # The world: obstacles (occupancy >= occupied_threshold, unknown unless allow_unknown) are
     # inflated by robot_radius once per map.
     robot_radius: 0.2

@@ -104,7 +104,7 @@ class PlannerConfig(ConfigMixin):
     roadmap: str = "map"
     #: The r-disc radius of learned nodes, as a fraction of the roadmap's radius (start, goal and
     #: Halton nodes keep the full one); None (default): the domain's
-    #: (``Domain.preferred_learned_radius_scale``): 0.35 on occupancy maps
+    #: (``Domain.preferred_learned_radius_scale``): 0.5 on occupancy maps
     #: (``domains.occupancy.MAP_LEARNED_RADIUS_SCALE``, measured there: same cost, faster), 1.0,
     #: the paper's, elsewhere (on the 2D wall worlds 0.5 cost success). A learned model puts its
     #: nodes close together where it expects a bottleneck, so the full radius gives each one many
@@ -113,10 +113,13 @@ class PlannerConfig(ConfigMixin):
     #: Precision of a learned sampler's neural decoder (samplers.base.DECODER_PRECISIONS): the
     #: planner sets it on its sampler when it is built (planners sharing a sampler share it: the
     #: last one built wins). Only CVAE samplers have a decoder; the shipped map model and the
-    #: classic samplers ignore it. "float32" (default): the model's own draws, bit for bit;
-    #: "bfloat16": ~2-3x faster decoding where oneDNN has bfloat16 (AMX), draws within 1e-3 of
-    #: float32's in normalized coordinates (docs/measurements.md, "Session 6: learned map query").
-    decoder_precision: str = "float32"
+    #: classic samplers ignore it. "bfloat16" (default, the maps benchmark's; float32 where the CPU
+    #: or torch build has no bfloat16 or the model disagrees, ``LearnedSampler``'s self-check): on
+    #: depot with the depot CVAE the same mean cost as float32 at N = 200 / 500 / 1000 and 7-14 %
+    #: less CPU per query (sampling 1.0 / 1.7 / 2.5 -> 0.7 / 1.1 / 1.3 ms; docs/measurements.md,
+    #: "Session 6: learned map query"); draws within 1e-3 of float32's in normalized coordinates.
+    #: "float32": the model's own draws, bit for bit (the paper benchmark's).
+    decoder_precision: str = "bfloat16"
     #: The cold query (roadmap "map", the map roadmap not built yet) on a map of at most this many
     #: cells is answered by a grid search on the inflated grid, shortcut against the domain
     #: (search.grid_search.cold_grid_path; stats["roadmap"] "grid", reported as

@@ -83,11 +83,12 @@ SPECS: tuple[ParamSpec, ...] = (
               "raised success; on the depot map it changed nothing but time, so off).", "sampler", 0.0, 100.0),
     ParamSpec("learned_radius_scale", 0.0,
               "r-disc radius of learned nodes as a fraction of the roadmap's, in (0, 1]; start, goal and Halton "
-              "nodes keep the full radius. 0 = the map's default, 0.35 (measured on depot and tb3_sandbox: the "
-              "same path cost as 1.0, the paper's, in less time).", "planner", 0.0, 1.0),
-    ParamSpec("decoder_precision", "float32",
+              "nodes keep the full radius. 0 = the map's default, 0.5 (measured on depot and tb3_sandbox: the "
+              "mean path cost within 1 % of 1.0's, the paper's, in 1.4-1.9x less CPU time).", "planner", 0.0, 1.0),
+    ParamSpec("decoder_precision", "bfloat16",
               "Precision of a CVAE model's decoder: " + " | ".join(DECODER_PRECISIONS) + " (bfloat16: faster "
-              "decoding where the CPU has it, draws within 1e-3 of float32's; the map model has no decoder).",
+              "decoding where the CPU has it, float32 where not; draws within 1e-3 of float32's; the map model has "
+              "no decoder).",
               "planner", additional="one of " + ", ".join(DECODER_PRECISIONS)),
     ParamSpec("connection_radius", 0.0,
               "r-disc connection radius in metres; 0 = the PRM* radius for the roadmap's size.", "planner",

@@ -15,7 +15,9 @@ shared machine hit every variant alike:
   default the shipped map model) with learned nodes connected within S of the r-disc radius
   (1: the paper's); with a CVAE model, its decoder in ``--precision``.
 
-Printed per variant: median / mean time, the ratio of medians to halton's, mean cost over the
+Printed per variant: median / mean wall time and the ratio of medians to halton's, the median CPU
+time of the plan call (``time.process_time``; one thread, so under load it is the time the query
+took when it ran) and its ratio, mean cost over the
 16-connected grid optimum, and the median per-query times of sampling, roadmap (KD-tree queries
 and edges of the query's nodes), LazySP search, shortcutting and the rest (validation, stats),
 and edges checked (the planner's stats; medians, as a preempted query on a busy machine swamps a
@@ -28,6 +30,7 @@ import cProfile
 import pstats
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
@@ -47,6 +50,7 @@ def main(argv=None) -> int:
     p.add_argument("--scales", default="1,0.35", help="learned_radius_scale of each lego variant")
     p.add_argument("--learned-ratio", type=float, default=0.3, help="share of the roadmap from the learned sampler")
     p.add_argument("--profile", default="", help="a variant to profile after the table")
+    p.add_argument("--seed", type=int, default=0, help="seed of the queries (bench/map_problems.py map_queries)")
     a = p.parse_args(argv)
     import torch
 
@@ -58,7 +62,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         tm = load_test_maps([a.map], 0.2, Path(tmp))[0]
     d = tm.domain
-    queries = map_queries(d, a.queries, 0)
+    queries = map_queries(d, a.queries, a.seed)
     variants = {"halton": (None, 1.0, "float32")}
     for x in a.scales.split(","):
         variants[f"lego@{float(x):g}"] = (a.model, float(x), a.precision)
@@ -71,13 +75,18 @@ def main(argv=None) -> int:
                 decoder_precision=precision))
             planners[name].warm_up()
         out = {name: [] for name in planners}
+        cpu = {name: [] for name in planners}  # CPU seconds of each plan call: robust to preemption under load
         for rep in range(a.repeats):
             for k, q in enumerate(queries):
                 for name, pl in planners.items():
-                    out[name].append((pl.plan(q.start, q.goal, seed=rep * len(queries) + k), q.optimum))
+                    c0 = time.process_time()
+                    r = pl.plan(q.start, q.goal, seed=rep * len(queries) + k)
+                    cpu[name].append(time.process_time() - c0)
+                    out[name].append((r, q.optimum))
         base = np.median([r.planning_time_s for r, _ in out["halton"]])
+        base_cpu = np.median(cpu["halton"])
         print(f"\n{tm.name}, N = {n}, {len(queries)} queries x {a.repeats}")
-        print(f"{'variant':9s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cost':>6s} "
+        print(f"{'variant':9s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cpu ms':>6s} {'/halton':>7s} {'cost':>6s} "
               f"{'sample':>6s} {'roadmap':>7s} {'search':>6s} {'shortc':>6s} {'rest':>6s} {'edges':>6s}")
         for name, rs in out.items():
             t = np.array([r.planning_time_s for r, _ in rs]) * 1e3
@@ -89,7 +98,8 @@ def main(argv=None) -> int:
             parts = ("sampling_time", "roadmap_time", "search_time", "shortcut_time")
             rest = np.median([r.planning_time_s - sum(r.stats.get(k, 0.0) for k in parts) for r, _ in rs])
             print(f"{name:9s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
-                  f"{np.median(t) / (base * 1e3):7.2f} {cost:6.3f} "
+                  f"{np.median(t) / (base * 1e3):7.2f} {np.median(cpu[name]) * 1e3:6.2f} "
+                  f"{np.median(cpu[name]) / base_cpu:7.2f} {cost:6.3f} "
                   + " ".join(f"{med(k) * 1e3:{w}.2f}" for k, w in zip(parts, (6, 7, 6, 6)))
                   + f" {rest * 1e3:6.2f} {med('edges_checked'):6.0f}")
         if a.profile in planners:

@@ -65,10 +65,10 @@ def build_parser() -> argparse.ArgumentParser:
                         "0.03 for --world-seed, as lego-bench; 0 for --map: on the depot map it only cost time)")
     p.add_argument("--learned-radius-scale", type=float, default=DEFAULTS.learned_radius_scale,
                    help="r-disc radius of learned nodes as a fraction of the roadmap's, in (0, 1] (default: the "
-                        "world's: 0.35 on a map, 1.0 in a generated wall world)")
+                        "world's: 0.5 on a map, 1.0 in a generated wall world)")
     p.add_argument("--decoder-precision", choices=DECODER_PRECISIONS, default=DEFAULTS.decoder_precision,
-                   help="precision of a CVAE sampler's decoder (bfloat16: faster where the CPU has it; the map "
-                        "model has no decoder)")
+                   help="precision of a CVAE sampler's decoder (default bfloat16: faster where the CPU has it, "
+                        "float32 where not; float32: the model's own draws; the map model has no decoder)")
     p.add_argument("--num-samples", type=int, default=DEFAULTS.num_samples)
     p.add_argument("--radius", type=float, default=None, help="r-disc connection radius (default: PRM* radius)")
     p.add_argument("--timeout", type=float, default=DEFAULTS.timeout, help="seconds")

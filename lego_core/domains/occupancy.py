@@ -17,11 +17,13 @@ from lego_core.domains.map_files import load_map_yaml
 from lego_core.geometry.grid import BlockedGrid
 
 
-#: ``OccupancyGridDomain.preferred_learned_radius_scale``: learned nodes on a map join within 0.35
-#: of the roadmap's radius (the maps benchmark's value). Measured with the shipped map model on
-#: depot and tb3_sandbox (N = 200 / 500 / 1000, interleaved with 1.0): the mean path cost within
-#: 1 % of 1.0's and the query faster (docs/measurements.md, "Session 6: learned map query").
-MAP_LEARNED_RADIUS_SCALE = 0.35
+#: ``OccupancyGridDomain.preferred_learned_radius_scale``: learned nodes on a map join within 0.5
+#: of the roadmap's radius. Measured with the shipped map model on depot and tb3_sandbox (N = 200
+#: and 500, two query seeds, 80-120 queries each, interleaved with 1.0 and 0.35): the mean path
+#: cost at most 0.6 % above 1.0's and the query 1.4-1.9x less CPU time (wall 1.4-2.1x); the maps benchmark's
+#: 0.35 is 5-20 % faster again but 1.0-1.1 % costlier at N = 200 on tb3_sandbox in both seeds, over
+#: the 1 % allowed (docs/measurements.md, "Session 6: learned map query").
+MAP_LEARNED_RADIUS_SCALE = 0.5
 
 
 class OccupancyGridDomain(Domain):

@@ -172,13 +172,13 @@ def test_runtime_changes_rebuild_or_are_rejected(node):
     values = get_params(h, list(rejected))
     assert values == {"robot_radius": 0.2, "num_samples": 300, "sampler": "uniform", "frame_id": "map",
                       "learned_ratio": 0.3, "planning_timeout": 3.0, "learned_min_spacing": 0.0,
-                      "reply_retry_timeout": 10.0, "learned_radius_scale": 0.0, "decoder_precision": "float32"}
+                      "reply_retry_timeout": 10.0, "learned_radius_scale": 0.0, "decoder_precision": "bfloat16"}
     # planner parameters: accepted, the planner is rebuilt with them (planner_config below)
-    assert all(r.successful for r in set_params(h, learned_radius_scale=0.5, decoder_precision="bfloat16"))
-    assert get_params(h, ["learned_radius_scale", "decoder_precision"]) == {"learned_radius_scale": 0.5,
-                                                                            "decoder_precision": "bfloat16"}
+    assert all(r.successful for r in set_params(h, learned_radius_scale=0.25, decoder_precision="float32"))
+    assert get_params(h, ["learned_radius_scale", "decoder_precision"]) == {"learned_radius_scale": 0.25,
+                                                                            "decoder_precision": "float32"}
     assert h.session.call(h.plan_path, request()).error_code == 0
-    assert all(r.successful for r in set_params(h, learned_radius_scale=0.0, decoder_precision="float32"))
+    assert all(r.successful for r in set_params(h, learned_radius_scale=0.0, decoder_precision="bfloat16"))
 
     # query parameters: no rebuild, used by the next request
     assert all(r.successful for r in set_params(h, num_samples=150, path_resolution=0.25))
@@ -192,10 +192,10 @@ def test_planner_parameters_reach_the_planner_config():
     from lego_planner_ros.params import Settings, validate
     from lego_planner_ros.world import planner_config
 
-    cfg = planner_config(Settings().with_values({"learned_radius_scale": 0.5, "decoder_precision": "bfloat16"}))
-    assert (cfg.learned_radius_scale, cfg.decoder_precision) == (0.5, "bfloat16")
-    default = planner_config(Settings())  # 0.0: the map's own scale (0.35)
-    assert (default.learned_radius_scale, default.decoder_precision) == (None, "float32")
+    cfg = planner_config(Settings().with_values({"learned_radius_scale": 0.25, "decoder_precision": "float32"}))
+    assert (cfg.learned_radius_scale, cfg.decoder_precision) == (0.25, "float32")
+    default = planner_config(Settings())  # 0.0: the map's own scale (0.5)
+    assert (default.learned_radius_scale, default.decoder_precision) == (None, "bfloat16")
     assert "unknown decoder_precision 'float16'" in validate("decoder_precision", "float16")
     assert "must be in [0.0, 1.0]" in validate("learned_radius_scale", 1.5)
     assert "finite" in validate("learned_radius_scale", math.nan)

@@ -109,14 +109,14 @@ def test_learned_radius_scale_and_decoder_precision_reach_the_planner(monkeypatc
 
     monkeypatch.setattr(plan_cli, "Planner", Recording)
     common = ["--world-seed", "3", "--start", "0.1", "0.1", "--goal", "0.9", "0.9", "--sampler", "halton"]
-    assert plan_cli.main(common + ["--learned-radius-scale", "0.5", "--decoder-precision", "bfloat16"]) == 0
+    assert plan_cli.main(common + ["--learned-radius-scale", "0.25", "--decoder-precision", "float32"]) == 0
     cfg, scale = seen[-1]
-    assert (cfg.learned_radius_scale, cfg.decoder_precision, scale) == (0.5, "bfloat16", 0.5)
+    assert (cfg.learned_radius_scale, cfg.decoder_precision, scale) == (0.25, "float32", 0.25)
     assert plan_cli.main(common) == 0  # defaults: the world's scale (a wall world: the paper's 1.0)
-    assert (seen[-1][0].learned_radius_scale, seen[-1][0].decoder_precision, seen[-1][1]) == (None, "float32", 1.0)
+    assert (seen[-1][0].learned_radius_scale, seen[-1][0].decoder_precision, seen[-1][1]) == (None, "bfloat16", 1.0)
     assert plan_cli.main(["--map", str(ROOT / "maps" / "depot.yaml"), "--start", "2", "2", "--goal", "25", "12",
                           "--robot-radius", "0.2", "--sampler", "halton"]) == 0
-    assert seen[-1][1] == 0.35  # on a map: the map's default
+    assert seen[-1][1] == 0.5  # on a map: the map's default
     capsys.readouterr()
     n = len(seen)
     assert plan_cli.main(common + ["--learned-radius-scale", "1.5"]) == 2

@@ -167,10 +167,10 @@ def test_shipped_map_model_serves_both_nav2_maps():
         assert len(res.states) == 100 and d.is_valid(res.states).all()
         # the maps benchmark asks every learned sampler for a cheaper decoder; this one has none
         assert choice.sampler.set_decoder_precision("bfloat16") == "float32"
-        # on a map the learned nodes join within 0.35 of the radius unless the config says otherwise
+        # on a map the learned nodes join within 0.5 of the radius unless the config says otherwise
         from lego_core.planner import Planner, PlannerConfig
 
-        assert Planner(d, choice.sampler).learned_radius_scale() == 0.35
+        assert Planner(d, choice.sampler).learned_radius_scale() == 0.5
         assert Planner(d, choice.sampler, PlannerConfig(learned_radius_scale=1.0)).learned_radius_scale() == 1.0
 
 

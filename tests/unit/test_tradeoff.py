@@ -224,8 +224,8 @@ def test_planner_config_sets_the_decoder_precision_and_the_domain_picks_the_radi
     kernel = sampler._kernel
     Planner(WORLD, sampler, PlannerConfig(decoder_precision="bfloat16"))
     assert sampler._kernel is kernel  # asked again for the same precision: the kernel is kept
-    assert Planner(WORLD, sampler, PlannerConfig()).decoder_precision == "float32"  # the default
-    assert sampler._kernel.precision == "float32"
+    assert Planner(WORLD, sampler, PlannerConfig(decoder_precision="float32")).decoder_precision == "float32"
+    assert sampler._kernel.precision == "float32" and PlannerConfig().decoder_precision == "bfloat16"  # the default
     with pytest.raises(ValueError, match="decoder_precision must be one of \\['float32', 'bfloat16'\\]"):
         PlannerConfig(decoder_precision="float16")
     # learned_radius_scale None (default): the domain's; the 2D wall worlds keep the paper's 1.0
