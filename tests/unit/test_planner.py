@@ -302,8 +302,10 @@ def test_warm_up_builds_the_worlds_one_time_state():
         def warm_up(self, domain):
             warmed.append(domain)
 
-    # cold_grid_max_cells 0: the query below is answered by the sampled roadmap (not the cold grid search)
-    planner = Planner(d, Recording(), PlannerConfig(num_samples=300, cold_grid_max_cells=0))
+    # roadmap "sampled": the query below is answered by the sampled roadmap (with "map", by the map
+    # roadmap whenever its background build, which warm_up starts, wins the race to the query: it
+    # did once in a full suite run under load)
+    planner = Planner(d, Recording(), PlannerConfig(num_samples=300, roadmap="sampled"))
     assert d._labels is None and len(planner.world.graphs.entries) == 0
     planner.warm_up()
     assert d._labels is not None  # free-space components, for same_component
