@@ -58,7 +58,8 @@ def test_path_message_orientations():
 
 def test_path_message_slots_equal_constructed_messages(monkeypatch):
     """The slot-filling pose builder gives the messages (and bytes) the constructors give."""
-    from rclpy.serialization import serialize_message
+    from nav_msgs.msg import Path
+    from rclpy.serialization import deserialize_message, serialize_message
     from std_msgs.msg import Header
 
     import lego_planner_ros.convert as convert
@@ -72,7 +73,12 @@ def test_path_message_slots_equal_constructed_messages(monkeypatch):
     slow = convert.path_to_msg(path, header, 0.1, goal_yaw=1.0)
     assert len(fast.poses) == len(slow.poses) > 30
     assert fast == slow
-    assert serialize_message(fast) == serialize_message(slow)
+    # on the wire: the same length, and each side's bytes read back as the other message (the bytes
+    # themselves are not compared: CDR alignment padding is not initialized, e.g. the 4 bytes before
+    # the first pose's position, so equal messages can serialize to different padding)
+    wire_fast, wire_slow = serialize_message(fast), serialize_message(slow)
+    assert len(wire_fast) == len(wire_slow)
+    assert deserialize_message(wire_fast, Path) == slow and deserialize_message(wire_slow, Path) == fast
     fast.poses[3].pose.position.x = 5.0  # the fields stay ordinary, settable properties
     assert fast.poses[3].pose.position.x == 5.0 and slow.poses[3].pose.position.x != 5.0
 
