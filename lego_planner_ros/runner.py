@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import faulthandler
+import gc
 import os
 import signal
 import sys
@@ -21,6 +22,17 @@ EXECUTOR_THREADS = max(4, os.cpu_count() or 1)
 SPIN_PERIOD = 0.25
 
 
+def freeze_startup_heap() -> None:
+    """Collect, then move every object alive now (the ~220k of the imported modules: rclpy, torch,
+    scipy, lego_core) to the GC's permanent generation. They are never garbage, but each full
+    collection walked them all: 60 ms per collection in-process, 90-165 ms in the node under load,
+    once every ~15 warm requests with 1200-pose paths (each request's messages push the GC into a
+    full pass). After this a full collection walks only what came later (a world: ~3k objects,
+    ~1 ms). docs/measurements.md, "Session 6: warm round trip and load tail"."""
+    gc.collect()
+    gc.freeze()
+
+
 def run(node_class, name: str, args=None) -> int:
     """Run ``node_class()`` until SIGINT/SIGTERM (rclpy's handlers shut the context down); 0 on a clean stop."""
     # kill -USR1 <pid> prints every thread's Python stack to stderr (for a node that seems stuck)
@@ -30,6 +42,7 @@ def run(node_class, name: str, args=None) -> int:
     rc = 0
     try:
         node = node_class()
+        freeze_startup_heap()
         executor = MultiThreadedExecutor(num_threads=EXECUTOR_THREADS)
         executor.add_node(node)
         # executor.spin() with a bounded wait: rclpy's deferred signal handling may wake the wait set

@@ -27,6 +27,16 @@ SWAP_PERIOD = 0.5
 IN_FLIGHT_GRACE = 0.05
 
 
+def summary(resp):
+    """What the checks need of a reply, without its messages: a client that kept 1000 replies kept
+    ~1M message objects, and each full GC pass of this process then walked them all (up to 0.6 s,
+    stalling every client thread: most of the measured p99, docs/measurements.md, "Session 6")."""
+    pts = np.array([[p.pose.position.x, p.pose.position.y] for p in resp.path.poses])
+    st = resp.stats
+    return dict(code=resp.error_code, msg=resp.error_msg, map=st.map_stamp.sec - 1000, pts=pts, sampler=st.sampler,
+                nodes=st.num_nodes, edges=st.num_edges)
+
+
 def test_concurrent_clients_while_maps_alternate(tmp_path):
     from builtin_interfaces.msg import Time
 
@@ -81,8 +91,9 @@ def test_concurrent_clients_while_maps_alternate(tmp_path):
                                          default=0)
                         t0 = time.perf_counter()
                         resp = cs.call(cl, req, timeout=60.0, resend_after=5.0)
+                        dt = time.perf_counter() - t0
                         with lock:
-                            answers.append((c, i, newest, time.perf_counter() - t0, resp))
+                            answers.append((c, i, newest, dt, summary(resp)))
                     resends[c] = cs.resends
             except Exception as exc:  # noqa: BLE001
                 errors.append(f"client {c}: {type(exc).__name__}: {exc}")
@@ -102,15 +113,15 @@ def test_concurrent_clients_while_maps_alternate(tmp_path):
     assert not errors, errors
     assert len(answers) == REQUESTS
     seen = set()
-    for c, i, newest, dt, resp in answers:
-        assert resp.error_code == 0, f"request {i}: {resp.error_code} {resp.error_msg}"
-        k = resp.stats.map_stamp.sec - 1000
+    for c, i, newest, dt, r in answers:
+        assert r["code"] == 0, f"request {i}: {r['code']} {r['msg']}"
+        k, pts = r["map"], r["pts"]
         seen.add(k)
         assert k >= newest, f"request {i} answered from map {k}, but map {newest} was published before it"
-        pts = np.array([[p.pose.position.x, p.pose.position.y] for p in resp.path.poses])
         assert checkers[k % 2].path_valid(pts), (f"request {i}: path not valid on map {k}, the one it names "
                                                  f"(valid on the other: {checkers[1 - k % 2].path_valid(pts)}; "
-                                                 f"sampler {resp.stats.sampler}, {len(pts)} poses, nodes {resp.stats.num_nodes} edges {resp.stats.num_edges}, start {pts[0]} end {pts[-1]})")
+                                                 f"sampler {r['sampler']}, {len(pts)} poses, nodes {r['nodes']} edges "
+                                                 f"{r['edges']}, start {pts[0]} end {pts[-1]})")
         assert np.allclose(pts[0], pairs[i][0]) and np.allclose(pts[-1], pairs[i][1])
     assert len(seen) >= 2, f"the maps did not alternate during the run: {seen}"
     ms = np.array([a[3] for a in answers]) * 1e3
