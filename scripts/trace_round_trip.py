@@ -31,6 +31,7 @@ Results: a table of medians / p95 per phase and bench_out/trace_round_trip.json.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import signal
@@ -60,7 +61,6 @@ def install_node_hooks(out_path: str) -> None:
     """Wrap the node's and rclpy's functions to stamp each plan_path request (per pool thread, so
     concurrent requests keep apart), its GC pauses and the map ingests; dump them at exit."""
     import atexit
-    import gc
     import threading
 
     import rclpy.executors
@@ -69,18 +69,9 @@ def install_node_hooks(out_path: str) -> None:
     import lego_core.planner
     import lego_planner_ros.node as node_mod
 
-    records, events, local = [], [], threading.local()
-    gc_start = {}
+    records, events, local = [], install_gc_log(), threading.local()
     # rmw's received_timestamp is the system clock: its offset to CLOCK_MONOTONIC
     offset = time.time_ns() - now()
-
-    def on_gc(phase, info):
-        if phase == "start":
-            gc_start["t"] = now()
-        elif "t" in gc_start:
-            events.append(("gc", gc_start.pop("t"), now(), info["generation"]))
-
-    gc.callbacks.append(on_gc)
 
     def stamp(name):
         cur = getattr(local, "cur", None)
@@ -174,6 +165,20 @@ def install_client_hooks() -> "threading.local":
     return local
 
 
+def install_gc_log() -> list:
+    """A list that collects ("gc", start, end, generation) of this process's GC passes."""
+    events, start = [], {}
+
+    def on_gc(phase, info):
+        if phase == "start":
+            start["t"] = now()
+        elif "t" in start:
+            events.append(("gc", start.pop("t"), now(), info["generation"]))
+
+    gc.callbacks.append(on_gc)
+    return events
+
+
 def gc_pauses(events, t0, t1):
     """(ms, gen-2 collections) of the node's GC pauses that began within [t0, t1]."""
     pauses = [(b - a, g) for kind, a, b, g in events if kind == "gc" and t0 <= a <= t1]
@@ -199,6 +204,8 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE")
     ap.add_argument("--out", type=Path, default=ROOT / "bench_out" / "trace_round_trip.json")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--freeze-client", action="store_true",
+                    help="gc.freeze() this client process's heap after start-up (its own GC passes out of the figures)")
     args = ap.parse_args(argv)
 
     os.environ.setdefault("HOME", tempfile.gettempdir())
@@ -232,6 +239,10 @@ def main(argv=None) -> int:
     proc = subprocess.Popen(cmd, stdout=open(log, "w"), stderr=subprocess.STDOUT)
     client_recs = []
     local = install_client_hooks()
+    client_gc = install_gc_log()
+    if args.freeze_client:
+        gc.collect()
+        gc.freeze()
     try:
         with ClientSession("lego_trace_client") as cs:
             client = cs.create_client(PlanPath, "plan_path")
@@ -273,6 +284,11 @@ def main(argv=None) -> int:
                 phases[ph] = {"median": float(np.median(v)), "p95": float(np.percentile(v, 95))}
         total = np.array([(r["c_done"] - r["c_send0"]) / 1e6 for r in rows])
         poses = np.array([r["poses"] for r in rows])
+        for r in rows:
+            r["c_gc_ms"], r["c_gc_gen2"] = gc_pauses(client_gc, r["c_send0"], r["c_done"])
+        c_gc = np.array([r["c_gc_ms"] for r in rows])
+        phases["client_gc"] = {"median": float(np.median(c_gc)), "p95": float(np.percentile(c_gc, 95)),
+                               "max": float(c_gc.max()), "gen2_collections": int(sum(r["c_gc_gen2"] for r in rows))}
         gc_ms = np.array([r["gc_ms"] for r in rows])
         phases["node_gc"] = {"median": float(np.median(gc_ms)), "p95": float(np.percentile(gc_ms, 95)),
                              "max": float(gc_ms.max()), "gen2_collections": int(sum(r["gc_gen2"] for r in rows))}
