@@ -25,6 +25,9 @@ queries). All stamps are CLOCK_MONOTONIC, which both processes share. Phases, pe
   to_client    reply sent -> client starts taking it (DDS, the client's executor waking up)
   take_reply   client: take + convert the reply to Python messages (the deserialization)
   to_result    reply taken -> the future done seen by the caller
+  node_total   the node's share: its DDS reader has the request -> the reply is written (what a
+               compiled client, which converts no Python messages, would wait for, plus DDS)
+  client_total the round trip the client sees
 
 Results: a table of medians / p95 per phase and bench_out/trace_round_trip.json.
 """
@@ -50,7 +53,8 @@ PHASES = [("send", "c_send0", "c_send1"), ("to_node", "c_send1", "n_take0"),
           ("to_callback", "n_take1", "n_cb0"), ("before_plan", "n_cb0", "n_plan0"), ("plan", "n_plan0", "n_plan1"),
           ("build", "n_build0", "n_build1"), ("after_build", "n_build1", "n_cb1"), ("to_send", "n_cb1", "n_send0"),
           ("send_reply", "n_send0", "n_send1"), ("to_client", "n_send1", "c_take0"),
-          ("take_reply", "c_take0", "c_take1"), ("to_result", "c_take1", "c_done")]
+          ("take_reply", "c_take0", "c_take1"), ("to_result", "c_take1", "c_done"),
+          ("node_total", "n_received", "n_send1"), ("client_total", "c_send0", "c_done")]
 
 
 def now() -> int:
