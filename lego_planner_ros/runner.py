@@ -25,7 +25,7 @@ SPIN_PERIOD = 0.25
 def freeze_startup_heap() -> None:
     """Collect, then move every object alive now (the ~220k of the imported modules: rclpy, torch,
     scipy, lego_core) to the GC's permanent generation. They are never garbage, but each full
-    collection walked them all: 60 ms per collection in-process, 90-165 ms in the node under load,
+    collection walked them all: 60 ms per collection in-process, 90-350 ms in the node under load,
     once every ~15 warm requests with 1200-pose paths (each request's messages push the GC into a
     full pass). After this a full collection walks only what came later (a world: ~3k objects,
     ~1 ms). docs/measurements.md, "Session 6: warm round trip and load tail"."""
