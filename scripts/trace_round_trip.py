@@ -11,7 +11,8 @@ queries). All stamps are CLOCK_MONOTONIC, which both processes share. Phases, pe
 
   send         client: call_async (request converted and written to DDS)
   to_node      send done -> node starts taking the request, split in
-    dds        send done -> the node's DDS reader received it (rmw's received_timestamp)
+    dds        send done -> the node's DDS reader received it (rmw's received_timestamp; negative
+               when it arrived before the client's call_async returned)
     queued     received -> taken (the node's executor waking up, building its wait set, handing
                the task to a pool thread)
   take         node: take + convert the request to Python
@@ -49,7 +50,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "scripts"))
 
 PHASES = [("send", "c_send0", "c_send1"), ("to_node", "c_send1", "n_take0"),
-          ("  dds", "c_send1", "n_received"), ("  queued", "n_received", "n_take0"), ("take", "n_take0", "n_take1"),
+          ("dds", "c_send1", "n_received"), ("queued", "n_received", "n_take0"), ("take", "n_take0", "n_take1"),
           ("to_callback", "n_take1", "n_cb0"), ("before_plan", "n_cb0", "n_plan0"), ("plan", "n_plan0", "n_plan1"),
           ("build", "n_build0", "n_build1"), ("after_build", "n_build1", "n_cb1"), ("to_send", "n_cb1", "n_send0"),
           ("send_reply", "n_send0", "n_send1"), ("to_client", "n_send1", "c_take0"),
@@ -303,7 +304,8 @@ def main(argv=None) -> int:
         print(f"\n{name}: round trip median {entry['round_trip_ms']['median']:.2f} ms, p95 "
               f"{entry['round_trip_ms']['p95']:.2f} ms, {len(rows)} requests, poses median {np.median(poses):.0f}")
         for ph, v in phases.items():
-            print(f"  {ph:12s} median {v['median']:7.3f} ms   p95 {v['p95']:7.3f} ms"
+            label = f"  {ph}" if ph in ("dds", "queued") else ph
+            print(f"  {label:12s} median {v['median']:7.3f} ms   p95 {v['p95']:7.3f} ms"
                   + (f"   max {v['max']:.3f} ms, {v['gen2_collections']} gen-2 collections" if "max" in v else ""))
     print(f"\nload average {os.getloadavg()}; node exit code {rc}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
