@@ -31,6 +31,12 @@ queries). All stamps are CLOCK_MONOTONIC, which both processes share. Phases, pe
   client_total the round trip the client sees
 
 Results: a table of medians / p95 per phase and bench_out/trace_round_trip.json.
+
+  .venv/bin/python scripts/trace_round_trip.py --messages 151 229 1201
+
+times the message work alone, in this process: ``path_to_msg`` of a straight path with that many
+poses, ``serialize_message`` of a PlanPath response carrying it (the node's Python -> C conversion
+and CDR) and ``deserialize_message`` (a Python client's conversion), median of 30.
 """
 from __future__ import annotations
 
@@ -198,10 +204,42 @@ def node_main(argv: list[str]) -> int:
     return main()
 
 
+def message_costs(pose_counts: list[int], repeats: int = 30) -> None:
+    """Median ms of building, serializing and deserializing PlanPath responses of n poses."""
+    from rclpy.serialization import deserialize_message, serialize_message
+
+    from lego_planner_msgs.srv import PlanPath
+    from lego_planner_ros.convert import path_to_msg
+    from std_msgs.msg import Header
+
+    header = Header(frame_id="map")
+    path = np.array([[0.0, 0.0], [30.0, 0.0], [30.0, 30.0]])
+    for n in pose_counts:
+        spacing = 60.0 / max(n - 1, 1)
+        resp = PlanPath.Response()
+        t = {"build": [], "serialize": [], "deserialize": []}
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            resp.path = path_to_msg(path, header, spacing, 0.0)
+            t1 = time.perf_counter()
+            data = serialize_message(resp)
+            t2 = time.perf_counter()
+            deserialize_message(data, PlanPath.Response)
+            t3 = time.perf_counter()
+            for k, v in zip(t, (t1 - t0, t2 - t1, t3 - t2)):
+                t[k].append(v * 1e3)
+        print(f"{len(resp.path.poses):5d} poses, {len(data)} bytes: "
+              + ", ".join(f"{k} {np.median(v):.2f} ms" for k, v in t.items()), flush=True)
+    print(f"load average {os.getloadavg()}")
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     if argv and argv[0] == "--node":
         return node_main(argv[1:])
+    if argv and argv[0] == "--messages":
+        message_costs([int(a) for a in argv[1:]] or [151, 229, 1201])
+        return 0
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--maps", nargs="+", default=["depot", "warehouse"], choices=["tb3", "depot", "warehouse"])
     ap.add_argument("--requests", type=int, default=100)
