@@ -15,6 +15,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from lego_core.geometry.edt import free_distance, free_distance_f64, inflated_mask
+
 # Upper bound on traversal entries (segment x crossed-cell) per numpy chunk.
 _CHUNK_ENTRIES = 4_000_000
 # Cells between two screening points of a segment (``BlockedGrid._screen``; docs/measurements.md).
@@ -174,7 +176,7 @@ class BlockedGrid:
         """Lower bound (cells) on the distance from any point of cell (row, col) to any blocked cell
         or the outside of the grid; -inf for cells off the grid."""
         if self._bound is None:
-            self._set_bound(ndimage.distance_transform_edt(~self.blocked).astype(np.float32))
+            self._set_bound(free_distance(self.blocked))
         h, w = self.blocked.shape
         inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
         out = np.full(rows.shape, -np.inf)
@@ -222,7 +224,7 @@ class BlockedGrid:
                 h, w = self.blocked.shape
                 clr = np.full((h, w), np.hypot(h, w) * self.resolution)
             else:
-                clr = ndimage.distance_transform_edt(~self.blocked) * self.resolution
+                clr = free_distance_f64(self.blocked) * self.resolution
             clr.setflags(write=False)
             self._clearance = clr
         return self._clearance
@@ -231,14 +233,15 @@ class BlockedGrid:
         """A new grid where every cell within ``radius`` metres of a blocked cell is blocked."""
         if radius <= 0 or not self.blocked.any():
             return BlockedGrid(self.blocked.copy(), self.resolution, self.origin)
-        # EDT of the free cells: distance (cells) from each cell centre to the nearest blocked centre.
-        dist = ndimage.distance_transform_edt(~self.blocked)
-        out = BlockedGrid(dist * self.resolution <= radius, self.resolution, self.origin)  # float64: exact ties
-        # The screen's clearance bound from the same transform: the distance to an obstacle centre is
-        # 1-Lipschitz, so an inflated cell's centre is at least dist - radius away (no second EDT).
-        bound = dist.astype(np.float32)
-        bound -= np.float32(radius / self.resolution)
-        out._set_bound(bound)
+        # One EDT of the free cells (distance in cells from each cell centre to the nearest blocked
+        # centre, float32; lego_core.geometry.edt): the inflation, decided exactly as
+        # dist * resolution <= radius in float64, and the screen's clearance bound: the distance to
+        # an obstacle centre is 1-Lipschitz, so an inflated cell's centre is at least dist - radius
+        # away (no second EDT).
+        mask, dist = inflated_mask(self.blocked, self.resolution, radius)
+        out = BlockedGrid(mask, self.resolution, self.origin)
+        dist -= np.float32(radius / self.resolution)
+        out._set_bound(dist)
         return out
 
     def nearest_free(self, point: np.ndarray, tolerance: float) -> np.ndarray | None:
