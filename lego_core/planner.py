@@ -206,6 +206,42 @@ def shortcut_path(domain: Domain, path: np.ndarray) -> np.ndarray:
     return np.array(out)
 
 
+#: ``shortest_shortcut``'s limit: paths of at most this many vertices have all their vertex pairs
+#: checked in one batched edge test (496 segments); 200 x 200 grid answers have 11 vertices median,
+#: 107 at most (docs/measurements.md, "Session 6: ingest and cold query").
+SHORTCUT_ALL_PAIRS_MAX = 32
+
+
+def shortest_shortcut(domain: Domain, path: np.ndarray) -> np.ndarray | None:
+    """The shortest path through a subsequence of ``path``'s states (both ends kept) all of whose
+    segments the domain's edge test accepts, or None if there is none (a segment of ``path`` itself
+    is rejected). Every pair of states is checked in one batched edge test, then a shortest path in
+    that visibility DAG (states in path order): no longer than greedy shortcutting's result, in one
+    call instead of one per kept state. Every segment of the result was checked, so the result
+    needs no further check. For paths of up to ``SHORTCUT_ALL_PAIRS_MAX`` states (pairs grow as k^2)."""
+    path = np.asarray(path, dtype=float)
+    k = len(path)
+    if k < 2:
+        return path
+    i, j = np.triu_indices(k, 1)
+    ok = domain.edges_valid(path[i], path[j])
+    cost = np.full((k, k), np.inf)
+    cost[i[ok], j[ok]] = domain.edge_cost(path[i[ok]], path[j[ok]])
+    best = np.full(k, np.inf)
+    best[0] = 0.0
+    prev = np.zeros(k, dtype=np.int64)
+    for b in range(1, k):
+        total = best[:b] + cost[:b, b]
+        a = int(np.argmin(total))
+        best[b], prev[b] = total[a], a
+    if not np.isfinite(best[-1]):
+        return None
+    keep = [k - 1]
+    while keep[-1] != 0:
+        keep.append(int(prev[keep[-1]]))
+    return path[keep[::-1]]
+
+
 class Planner:
     """Plans on one domain (world) with one sampler. Thread-safe: concurrent ``plan`` calls are fine.
 
@@ -291,9 +327,19 @@ class Planner:
         tg = time.perf_counter()
         found = cold_grid_path(self.domain, start, goal)
         path = found.path
-        if found.success and self.config.shortcut:  # pruning first: fewer states for the greedy pass
-            path = shortcut_path(self.domain, prune_path(self.domain, path))
-        valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())
+        checked = False
+        if found.success and self.config.shortcut:
+            if len(path) > SHORTCUT_ALL_PAIRS_MAX:  # pruning first: fewer states for the shortcuts
+                path = prune_path(self.domain, path)
+            if len(path) <= SHORTCUT_ALL_PAIRS_MAX:
+                path = shortest_shortcut(self.domain, path)  # None: a segment is rejected
+                checked = True
+            else:
+                path = shortcut_path(self.domain, path)
+        if checked:
+            valid = path is not None
+        else:
+            valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())
         stats["grid_search_time"] = time.perf_counter() - tg
         if not valid:
             return None

@@ -211,9 +211,7 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
     blocked = grid.blocked
     h, w = blocked.shape
     hc, wc = -(-h // factor), -(-w // factor)
-    padded = np.ones((hc * factor, wc * factor), dtype=bool)
-    padded[:h, :w] = blocked
-    coarse_blocked = padded.reshape(hc, factor, wc, factor).all(axis=(1, 3))
+    coarse_blocked = _coarsen(blocked, factor)
     mcp = MCP_Geometric(np.where(coarse_blocked, np.inf, 1.0), fully_connected=True)
     cs_, cg_ = (s[0] // factor, s[1] // factor), (g[0] // factor, g[1] // factor)
     mcp.find_costs([cs_], [cg_], find_all_ends=True)
@@ -230,7 +228,7 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
     band = band[margin:margin + hc, margin:margin + wc]
     near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[lo[0]:hi[0], lo[1]:hi[1]]
     sub = blocked[lo[0]:hi[0], lo[1]:hi[1]] | ~near
-    cells = _cell_path(_GridCache(), sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]), 8)
+    cells = _free_cell_path(sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]))
     if cells is None:
         return _fail(f"the coarse corridor from {pts[0].tolist()} to {pts[1].tolist()} holds no grid path")
     cells = cells + lo
@@ -260,6 +258,59 @@ def _turning_cells(cells: np.ndarray) -> np.ndarray:
     turns = (step[1:] != step[:-1]).any(axis=1)
     keep = np.concatenate([[True], turns, [True]])
     return cells[keep]
+
+
+def _coarsen(blocked: np.ndarray, factor: int) -> np.ndarray:
+    """bool (ceil(H / factor), ceil(W / factor)): a coarse cell is blocked when all its fine cells
+    are (cells beyond the grid count as blocked)."""
+    h, w = blocked.shape
+    hc, wc = -(-h // factor), -(-w // factor)
+    if h % factor or w % factor:
+        padded = np.ones((hc * factor, wc * factor), dtype=bool)
+        padded[:h, :w] = blocked
+    else:
+        padded = blocked
+    out = padded[0::factor, 0::factor].copy()
+    for i in range(factor):
+        for j in range(factor):
+            if i or j:
+                out &= padded[i::factor, j::factor]
+    return out
+
+
+def _free_cell_path(blocked: np.ndarray, s, g) -> np.ndarray | None:
+    """(k, 2) cells of a shortest 8-connected path (``grid_shortest_path``'s moves) from cell ``s``
+    to cell ``g`` (both free), or None: Dijkstra on a graph of only the free cells (a corridor's
+    bounding box is mostly blocked: ~15 % of its cells free on 200 x 200 maps)."""
+    h, w = blocked.shape
+    wp = w + 2
+    free = np.zeros((h + 2, wp), dtype=bool)  # a blocked border: every neighbour index is inside
+    free[1:-1, 1:-1] = ~blocked
+    free = free.ravel()
+    flat = np.flatnonzero(free)
+    n = len(flat)
+    ids = np.full(free.size, -1, dtype=np.int64)
+    ids[flat] = np.arange(n)
+    moves = _moves(8)
+    step = np.array([dr * wp + dc for dr, dc, _ in moves])
+    side_r = np.array([dr * wp if dc else 0 for dr, dc, _ in moves])  # 0: the cell itself (free)
+    side_c = np.array([dc if dr else 0 for dr, dc, _ in moves])
+    base = flat[:, None]
+    ok = free[base + step] & free[base + side_r] & free[base + side_c]  # (n, 8), all moves at once
+    src, move = np.nonzero(ok)  # row-major: sources ascending
+    dst = ids[flat[src] + step[move]]
+    length = np.array([np.hypot(dr, dc) for dr, dc, _ in moves])[move]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+    graph = sparse.csr_matrix((length, dst, indptr), shape=(n, n))
+    src, dst = int(ids[(s[0] + 1) * wp + s[1] + 1]), int(ids[(g[0] + 1) * wp + g[1] + 1])
+    dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
+    if not np.isfinite(dist[dst]):
+        return None
+    out = [dst]
+    while out[-1] != src:
+        out.append(int(pred[out[-1]]))
+    cells = flat[np.array(out[::-1], dtype=np.int64)]
+    return np.stack([cells // wp - 1, cells % wp - 1], axis=1)
 
 
 def _cell_path(cache: _GridCache, blocked: np.ndarray, s, g, connectivity: int) -> np.ndarray | None:
