@@ -190,6 +190,11 @@ def early_exit_grid_path(domain, start, goal) -> GridPath:
 
 #: corridor_grid_path's coarse cells: COARSE_FACTOR x COARSE_FACTOR fine cells each.
 COARSE_FACTOR = 2
+#: cold_grid_path's corridors, coarsest first: on bench_cold's 200 x 200 maps a 4x-coarser corridor
+#: holds a fine path for 69 % of the queries in 1.0 ms median, the 2x one for 89 % in 1.9 ms (its
+#: coarse search on 4x the cells), so 4x then 2x answers most queries in about half the time;
+#: docs/measurements.md, "Session 6: ingest and cold query".
+COLD_CORRIDOR_FACTORS = (4, 2)
 
 
 def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin: int = 1) -> GridPath:
@@ -219,14 +224,17 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
         coarse = np.asarray(mcp.traceback(cg_), dtype=np.int64).reshape(-1, 2)
     except ValueError:
         return _fail(f"no coarse grid path from {pts[0].tolist()} to {pts[1].tolist()}")
-    lo = np.maximum(coarse.min(axis=0) - margin, 0) * factor
-    hi = np.minimum((coarse.max(axis=0) + margin + 1) * factor, (h, w))
-    band = np.zeros((hc + 2 * margin, wc + 2 * margin), dtype=bool)  # coarse cells near the path
+    clo = np.maximum(coarse.min(axis=0) - margin, 0)  # the coarse bounding box of the corridor
+    chi = np.minimum(coarse.max(axis=0) + margin + 1, (hc, wc))
+    lo, hi = clo * factor, np.minimum(chi * factor, (h, w))
+    span = chi - clo
+    band = np.zeros((span[0] + 2 * margin, span[1] + 2 * margin), dtype=bool)  # coarse cells near the path
+    rel = coarse - clo
     for dr in range(2 * margin + 1):
         for dc in range(2 * margin + 1):
-            band[coarse[:, 0] + dr, coarse[:, 1] + dc] = True
-    band = band[margin:margin + hc, margin:margin + wc]
-    near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[lo[0]:hi[0], lo[1]:hi[1]]
+            band[rel[:, 0] + dr, rel[:, 1] + dc] = True
+    band = band[margin:margin + span[0], margin:margin + span[1]]
+    near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[:hi[0] - lo[0], :hi[1] - lo[1]]
     sub = blocked[lo[0]:hi[0], lo[1]:hi[1]] | ~near
     cells = _free_cell_path(sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]))
     if cells is None:
@@ -240,14 +248,18 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
 def cold_grid_path(domain, start, goal) -> GridPath:
     """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
     the straight segment when the domain's edge test accepts it (``cells`` empty for both), else
-    ``corridor_grid_path``, else ``early_exit_grid_path``; the last one's failure when all fail."""
+    ``corridor_grid_path`` with each of ``COLD_CORRIDOR_FACTORS``, else ``early_exit_grid_path``;
+    the last one's failure when all fail."""
     pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
     if np.array_equal(pts[0], pts[1]) and not domain.grid.points_blocked(pts[:1])[0]:
         return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))
     if domain.edges_valid(pts[:1], pts[1:])[0]:
         return GridPath(True, pts, float(np.linalg.norm(pts[1] - pts[0])), np.zeros((0, 2), dtype=np.int64))
-    found = corridor_grid_path(domain, pts[0], pts[1])
-    return found if found.success else early_exit_grid_path(domain, pts[0], pts[1])
+    for factor in COLD_CORRIDOR_FACTORS:
+        found = corridor_grid_path(domain, pts[0], pts[1], factor=factor)
+        if found.success:
+            return found
+    return early_exit_grid_path(domain, pts[0], pts[1])
 
 
 def _turning_cells(cells: np.ndarray) -> np.ndarray:
