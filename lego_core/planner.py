@@ -369,7 +369,11 @@ class Planner:
         return self.world.halton_graph(self.config.halton_seed, n_halton, self.radius_for(num_samples))
 
     # -- validation ------------------------------------------------------------------------------
-    def _validate(self, start, goal, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    def _validate(self, start, goal, tolerance: float, components: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(start, goal) checked (the goal possibly moved within ``tolerance``), else PlanningError;
+        ``components`` False: ask ``domain.same_component`` only if it need not compute anything (a
+        cold grid query asks again if its search fails: on a fresh 200 x 200 map the labelling was
+        ~10 % of the query; a warmed-up world has it already)."""
         d = self.domain
         try:
             start = np.asarray(start, dtype=float).reshape(d.dim)
@@ -394,11 +398,16 @@ class Planner:
                 raise PlanningError(ErrorCode.GOAL_OCCUPIED,
                                     f"goal {goal.tolist()} is occupied and no free state lies within {tolerance} of it")
             goal = np.asarray(moved, dtype=float)
-        if d.same_component(start, goal) is False:
+        self._check_component(start, goal, compute=components)
+        return start, goal
+
+    def _check_component(self, start: np.ndarray, goal: np.ndarray, compute: bool = True) -> None:
+        """PlanningError(NO_VALID_PATH) when the domain knows start and goal cannot be joined
+        (``compute`` False: only if it knows that without computing anything)."""
+        if self.domain.same_component(start, goal, compute=compute) is False:
             raise PlanningError(ErrorCode.NO_VALID_PATH,
                                 f"start {start.tolist()} and goal {goal.tolist()} lie in different connected "
                                 "regions of free space: no path exists")
-        return start, goal
 
     # -- planning --------------------------------------------------------------------------------
     def plan(self, start, goal, *, num_samples: int | None = None, timeout: float | None = None,
@@ -412,7 +421,8 @@ class Planner:
         try:
             n, budget, tolerance = self._overrides(num_samples, timeout, goal_tolerance)
             deadline = t0 + budget
-            start, goal = self._validate(start, goal, tolerance)
+            cold = self._map_roadmap_mode() == "map" and self.cold_grid_applies(budget)
+            start, goal = self._validate(start, goal, tolerance, components=not cold)
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),
                               time.perf_counter() - t0, stats)
@@ -420,13 +430,14 @@ class Planner:
         try:
             map_later = self._map_roadmap_mode() is not None  # the map roadmap may answer after sampling
             if self._map_roadmap_mode() == "map":
-                cold = self.cold_grid_applies(budget)
                 map_later = build_after = MapRoadmap.ready(self.domain) is None  # asked again only if still building
                 answer = self._plan_on_map(start, goal, t0, stats)
                 if answer is None and cold:
                     answer = self._plan_on_grid(start, goal, t0, stats)
                 if answer is not None:
                     return answer
+            if cold:  # its validation left this to the grid search, which found no path
+                self._check_component(start, goal)
             return self._plan(start, goal, n, deadline, t0, stats, seed, keep_roadmap, map_later)
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),

@@ -125,8 +125,9 @@ class Domain(ABC):
         the two sides of an obstacle) draw their own."""
         return self.lower + rng.random((k, 2, self.dim)) * self.extent
 
-    def same_component(self, a: np.ndarray, b: np.ndarray) -> bool | None:
-        """Whether valid states a and b lie in one connected component of free space; None if unknown."""
+    def same_component(self, a: np.ndarray, b: np.ndarray, compute: bool = True) -> bool | None:
+        """Whether valid states a and b lie in one connected component of free space; None if unknown
+        (or, with ``compute`` False, not known without computing what it is answered from)."""
         return None
 
     # -- search ----------------------------------------------------------------------------------

@@ -95,10 +95,13 @@ class OccupancyGridDomain(Domain):
     def nearest_free(self, state, tolerance):
         return self.grid.nearest_free(state, tolerance)
 
-    def same_component(self, a, b) -> bool | None:
+    def same_component(self, a, b, compute: bool = True) -> bool | None:
         """Exact for a grid: a continuous path moves between cells through sides or corners, so two
-        states in different 8-connected components of the free cells cannot be joined."""
+        states in different 8-connected components of the free cells cannot be joined. The labelling
+        is computed on first use (``compute`` False: None until then)."""
         if self._labels is None:
+            if not compute:
+                return None
             self._labels, _ = ndimage.label(~self.grid.blocked, structure=np.ones((3, 3), dtype=int))
         (ra, rb), (ca, cb) = self.grid.cells_of(np.array([a, b], dtype=float))
         la, lb = self._labels[ra, ca], self._labels[rb, cb]

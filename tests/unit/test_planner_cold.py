@@ -154,3 +154,42 @@ def test_the_cold_grid_search_runs_only_when_the_map_fits_the_query_budget():
     assert res.stats.get("roadmap") != "grid" and "grid_search_time" not in res.stats
     # a 2000 x 2000 map needs a budget of ~6 s, more than the 2 s default
     assert 2000 * 2000 * COLD_GRID_SECONDS_PER_CELL > PlannerConfig().timeout
+
+
+def test_shortest_shortcut_keeps_the_ends_checks_every_segment_and_beats_greedy():
+    from lego_core.planner import shortcut_path, shortest_shortcut, path_cost
+
+    d = door_map()
+    start, goal = np.array([2.0, 2.0]), np.array([8.0, 8.0])
+    grid = grid_shortest_path(d, start, goal)
+    best = shortest_shortcut(d, grid.path)
+    assert np.allclose(best[0], start) and np.allclose(best[-1], goal)
+    assert d.edges_valid(best[:-1], best[1:]).all()
+    # a subsequence of the input, no longer than the greedy shortcut of the same path
+    assert all(any(np.allclose(p, q) for q in grid.path) for p in best)
+    assert path_cost(d, best) <= path_cost(d, shortcut_path(d, grid.path)) + 1e-9
+    # through the wall: no valid subsequence, None
+    assert shortest_shortcut(d, np.array([start, [5.0, 2.0], [8.0, 2.0]])) is None
+    assert len(shortest_shortcut(d, start[None])) == 1
+
+
+def test_a_cold_query_between_disconnected_regions_is_no_valid_path():
+    from lego_core.errors import ErrorCode
+
+    data = np.zeros((40, 40), dtype=np.int8)
+    data[:, 20] = 100
+
+    def plan(domain):
+        res = Planner(domain, None, PlannerConfig()).plan([0.5, 0.5], [3.5, 0.5])
+        MapRoadmap.join_builds()
+        return res
+
+    fresh = OccupancyGridDomain(data, 0.1, (0.0, 0.0, 0.0))
+    res = plan(fresh)  # the labelling is left to after the grid search, which fails
+    assert not res.success and res.error_code == ErrorCode.NO_VALID_PATH
+    assert "different connected regions" in res.error_msg and res.stats["grid_search_time"] > 0
+    warm = OccupancyGridDomain(data, 0.1, (0.0, 0.0, 0.0))
+    assert warm.same_component([0.5, 0.5], [0.5, 1.5]) is True  # labelled (as warm_up does)
+    res = plan(warm)  # known at once: no search
+    assert res.error_code == ErrorCode.NO_VALID_PATH and "grid_search_time" not in res.stats
+    assert OccupancyGridDomain(data, 0.1).same_component([0.5, 0.5], [3.5, 0.5], compute=False) is None
