@@ -15,12 +15,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from lego_core.geometry import grid_kernels
 from lego_core.geometry.edt import free_distance, free_distance_f64, inflated_mask
 
 # Upper bound on traversal entries (segment x crossed-cell) per numpy chunk.
 _CHUNK_ENTRIES = 4_000_000
 # Cells between two screening points of a segment (``BlockedGrid._screen``; docs/measurements.md).
 _SCREEN_STEP = 3.0
+# Batches of at most this many segments go straight to the compiled traversal (when numba is
+# installed: lego_core.geometry.grid_kernels), larger ones through the screen first.
+_KERNEL_BATCH = 512
 
 
 @dataclass(eq=False)
@@ -104,12 +108,18 @@ class BlockedGrid:
             return out
         ua = (a[idx] - self.origin) / self.resolution
         ub = (b[idx] - self.origin) / self.resolution
+        if grid_kernels.AVAILABLE and len(idx) <= _KERNEL_BATCH:
+            out[idx] = grid_kernels.segments_blocked(self.blocked, ua, ub)
+            return out
         screen = self._screen(ua, ub)
         out[idx[screen == 1]] = True
         out[idx[screen == 0]] = False
         todo = np.flatnonzero(screen < 0)
         if len(todo):
-            out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo])
+            traverse = self._traverse_chunked
+            if grid_kernels.AVAILABLE:
+                traverse = lambda ua, ub: grid_kernels.segments_blocked(self.blocked, ua, ub)  # noqa: E731
+            out[idx[todo]] = traverse(ua[todo], ub[todo])
         return out
 
     def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:

@@ -38,6 +38,8 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 
+from lego_core.search import grid_astar
+
 CONNECTIVITIES = (8, 16)
 
 
@@ -245,9 +247,26 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
     return GridPath(True, path, cost, cells)
 
 
+def astar_grid_path(domain, start, goal) -> GridPath:
+    """``grid_shortest_path``'s optimum (8-connected, no corner cuts) by the compiled early-exit A*
+    (``search.grid_astar``; numba required), straight runs merged as in ``corridor_grid_path``."""
+    grid = domain.grid
+    pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
+    if grid.points_blocked(pts).any():
+        return _fail(f"start {pts[0].tolist()} or goal {pts[1].tolist()} is blocked or outside the map")
+    (rs, rg), (cs, cg) = grid.cells_of(pts)
+    cells = grid_astar.astar8(grid.blocked, (int(rs), int(cs)), (int(rg), int(cg)))
+    if cells is None:
+        return _fail(f"no grid path from {pts[0].tolist()} to {pts[1].tolist()}")
+    path = np.vstack([pts[0], grid.cell_centers(*_turning_cells(cells).T), pts[1]])
+    cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return GridPath(True, path, cost, cells)
+
+
 def cold_grid_path(domain, start, goal) -> GridPath:
     """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
     the straight segment when the domain's edge test accepts it (``cells`` empty for both), else
+    ``astar_grid_path`` when numba is installed (its failure is final: the A* is exact), else
     ``corridor_grid_path`` with each of ``COLD_CORRIDOR_FACTORS``, else ``early_exit_grid_path``;
     the last one's failure when all fail."""
     pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
@@ -255,6 +274,8 @@ def cold_grid_path(domain, start, goal) -> GridPath:
         return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))
     if domain.edges_valid(pts[:1], pts[1:])[0]:
         return GridPath(True, pts, float(np.linalg.norm(pts[1] - pts[0])), np.zeros((0, 2), dtype=np.int64))
+    if grid_astar.AVAILABLE:
+        return astar_grid_path(domain, pts[0], pts[1])
     for factor in COLD_CORRIDOR_FACTORS:
         found = corridor_grid_path(domain, pts[0], pts[1], factor=factor)
         if found.success:

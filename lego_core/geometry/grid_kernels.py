@@ -1,0 +1,78 @@
+"""A compiled (numba) exact segment traversal of a boolean grid: ``BlockedGrid``'s edge test.
+
+``segments_blocked(blocked, ua, ub)`` answers exactly as ``BlockedGrid._traverse`` for finite
+segments in cell units: the same float operations (the parameters where the segment crosses cell
+boundaries, clipped to [0, 1], sorted; the cell of each piece's midpoint; off the grid is
+blocked), segment by segment, stopping at a segment's first blocked piece. The numpy traversal is
+~40 array operations per call (0.1-0.3 ms however few the segments); a cold query makes a few such
+calls, so on small batches this kernel is what ``BlockedGrid.segments_blocked`` uses
+(docs/measurements.md, "Session 6: ingest and cold query").
+
+Compiled with ``cache=True`` and loaded at import (see ``lego_core.search.grid_astar``);
+``AVAILABLE`` is False without numba, and the numpy traversal is used.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - depends on the installation
+    numba = None
+
+#: False when numba does not import; callers then use their numpy paths.
+AVAILABLE = numba is not None
+
+
+def _njit(fn):
+    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+@_njit
+def _segments_blocked(blocked, ua, ub):  # pragma: no cover - compiled
+    h, w = blocked.shape
+    m = ua.shape[0]
+    out = np.zeros(m, dtype=np.bool_)
+    for s in range(m):
+        ax, ay = ua[s, 0], ua[s, 1]
+        if not (0.0 <= ax <= w and 0.0 <= ay <= h and 0.0 <= ub[s, 0] <= w and 0.0 <= ub[s, 1] <= h):
+            out[s] = True  # an end off the grid's closed box: the piece at that end is off it too
+            continue
+        dx, dy = ub[s, 0] - ax, ub[s, 1] - ay
+        fx = np.floor(min(ax, ub[s, 0])) + 1.0
+        fy = np.floor(min(ay, ub[s, 1])) + 1.0
+        nx = max(int(np.ceil(max(ax, ub[s, 0])) - fx), 0)
+        ny = max(int(np.ceil(max(ay, ub[s, 1])) - fy), 0)
+        t = np.empty(2 + nx + ny)
+        t[0] = 0.0
+        t[1] = 1.0
+        for i in range(nx):
+            t[2 + i] = ((fx + i) - ax) / dx
+        for i in range(ny):
+            t[2 + nx + i] = ((fy + i) - ay) / dy
+        for i in range(t.shape[0]):
+            t[i] = min(max(t[i], 0.0), 1.0)
+        t.sort()
+        for i in range(t.shape[0] - 1):
+            tm = 0.5 * (t[i] + t[i + 1])
+            col = int(np.floor(ax + tm * dx))
+            row = int(np.floor(ay + tm * dy))
+            if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
+                out[s] = True
+                break
+    return out
+
+
+def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    """bool[m]: ``BlockedGrid._traverse``'s answer for finite segments ``ua[i]-ub[i]`` in cell units."""
+    return _segments_blocked(np.ascontiguousarray(blocked, dtype=np.bool_),
+                             np.ascontiguousarray(ua, dtype=np.float64), np.ascontiguousarray(ub, dtype=np.float64))
+
+
+def _warm() -> None:
+    """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
+    segments_blocked(np.zeros((3, 3), dtype=np.bool_), np.zeros((1, 2)), np.ones((1, 2)))
+
+
+if AVAILABLE:
+    _warm()
