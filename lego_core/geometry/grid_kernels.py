@@ -71,7 +71,10 @@ def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.
 
 def _warm() -> None:
     """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
-    segments_blocked(np.zeros((3, 3), dtype=np.bool_), np.zeros((1, 2)), np.ones((1, 2)))
+    blocked = np.zeros((3, 3), dtype=np.bool_)
+    segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
+    blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
+    segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
 
 
 if AVAILABLE:

@@ -163,7 +163,10 @@ def astar8(blocked: np.ndarray, s: tuple[int, int], g: tuple[int, int]) -> np.nd
 
 def _warm() -> None:
     """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
-    astar8(np.zeros((3, 3), dtype=np.bool_), (0, 0), (2, 2))
+    blocked = np.zeros((3, 3), dtype=np.bool_)
+    astar8(blocked, (0, 0), (2, 2))
+    blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
+    astar8(blocked, (0, 0), (2, 2))
 
 
 if AVAILABLE:
