@@ -190,15 +190,17 @@ def path_cost(domain: Domain, path: np.ndarray) -> float:
     return float(domain.edge_cost(path[:-1], path[1:]).sum())
 
 
-def shortcut_path(domain: Domain, path: np.ndarray) -> np.ndarray:
-    """Greedy shortcutting: from each kept state jump to the farthest later state in free line of sight."""
+def shortcut_path(domain: Domain, path: np.ndarray, edges_valid=None) -> np.ndarray:
+    """Greedy shortcutting: from each kept state jump to the farthest later state in free line of
+    sight (``edges_valid``: the edge test, default the domain's)."""
     if len(path) <= 2:
         return path
+    check = edges_valid or domain.edges_valid
     out = [path[0]]
     i = 0
     while i < len(path) - 1:
         later = path[i + 1:]
-        ok = domain.edges_valid(np.repeat(path[i][None], len(later), axis=0), later)
+        ok = check(np.repeat(path[i][None], len(later), axis=0), later)
         ok[0] = True  # the path edge itself is valid
         j = i + 1 + int(np.flatnonzero(ok).max())
         out.append(path[j])
@@ -212,19 +214,20 @@ def shortcut_path(domain: Domain, path: np.ndarray) -> np.ndarray:
 SHORTCUT_ALL_PAIRS_MAX = 32
 
 
-def shortest_shortcut(domain: Domain, path: np.ndarray) -> np.ndarray | None:
+def shortest_shortcut(domain: Domain, path: np.ndarray, edges_valid=None) -> np.ndarray | None:
     """The shortest path through a subsequence of ``path``'s states (both ends kept) all of whose
     segments the domain's edge test accepts, or None if there is none (a segment of ``path`` itself
     is rejected). Every pair of states is checked in one batched edge test, then a shortest path in
     that visibility DAG (states in path order): no longer than greedy shortcutting's result, in one
     call instead of one per kept state. Every segment of the result was checked, so the result
-    needs no further check. For paths of up to ``SHORTCUT_ALL_PAIRS_MAX`` states (pairs grow as k^2)."""
+    needs no further check. For paths of up to ``SHORTCUT_ALL_PAIRS_MAX`` states (pairs grow as k^2).
+    ``edges_valid``: the edge test, default the domain's (the cold grid query passes a stricter one)."""
     path = np.asarray(path, dtype=float)
     k = len(path)
     if k < 2:
         return path
     i, j = np.triu_indices(k, 1)
-    ok = domain.edges_valid(path[i], path[j])
+    ok = (edges_valid or domain.edges_valid)(path[i], path[j])
     cost = np.full((k, k), np.inf)
     cost[i[ok], j[ok]] = domain.edge_cost(path[i[ok]], path[j[ok]])
     best = np.full(k, np.inf)
@@ -327,16 +330,20 @@ class Planner:
         tg = time.perf_counter()
         found = cold_grid_path(self.domain, start, goal)
         path = found.path
+        # Shortcuts between cell centres can pass exactly through the corner of a blocked cell,
+        # which the exact test counts as one of the four cells there; a robot's poses sampled on
+        # such a segment round into any of them, so these shortcuts must clear all four.
+        strict = lambda a, b: ~self.domain.grid.segments_blocked(a, b, strict_corners=True)  # noqa: E731
         checked = False
         if found.success and self.config.shortcut:
             if len(path) > SHORTCUT_ALL_PAIRS_MAX:  # pruning first: fewer states for the shortcuts
-                path = prune_path(self.domain, path)
+                path = prune_path(self.domain, path, edges_valid=strict)
             if len(path) <= SHORTCUT_ALL_PAIRS_MAX:
-                path = shortest_shortcut(self.domain, path)  # None: a segment is rejected
+                path = shortest_shortcut(self.domain, path, edges_valid=strict)  # None: a segment is rejected
                 checked = True
             else:
-                path = shortcut_path(self.domain, path)
-        if checked:
+                path = shortcut_path(self.domain, path, edges_valid=strict)
+        if checked:  # every segment passed the strict test, which implies the domain's
             valid = path is not None
         else:
             valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())

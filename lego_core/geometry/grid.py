@@ -89,7 +89,7 @@ class BlockedGrid:
         return out
 
     # -- segments --------------------------------------------------------------------------------
-    def segments_blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def segments_blocked(self, a: np.ndarray, b: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         """bool[m]: segment a[i]-b[i] passes through a blocked cell (or leaves the grid).
 
         Exact traversal, not sampling: the parameters where the segment crosses vertical and
@@ -97,6 +97,11 @@ class BlockedGrid:
         each piece's midpoint is looked up. A segment that passes exactly through a cell corner
         also checks the diagonal cell it touches; one that runs exactly along a boundary line is
         checked against the cells on its upper/right side.
+
+        ``strict_corners``: a segment passing through a cell corner (within
+        ``grid_kernels.CORNER_TOLERANCE`` cells: 1e-9) is also blocked when any of the four cells
+        there is. Stricter than the default, never looser; for paths that are sampled afterwards
+        (a pose on a corner rounds into any of its four cells).
         """
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -109,27 +114,27 @@ class BlockedGrid:
         ua = (a[idx] - self.origin) / self.resolution
         ub = (b[idx] - self.origin) / self.resolution
         if grid_kernels.AVAILABLE and len(idx) <= _KERNEL_BATCH:
-            out[idx] = grid_kernels.segments_blocked(self.blocked, ua, ub)
+            out[idx] = grid_kernels.segments_blocked(self.blocked, ua, ub, strict_corners)
             return out
         screen = self._screen(ua, ub)
         out[idx[screen == 1]] = True
         out[idx[screen == 0]] = False
         todo = np.flatnonzero(screen < 0)
         if len(todo):
-            traverse = self._traverse_chunked
             if grid_kernels.AVAILABLE:
-                traverse = lambda ua, ub: grid_kernels.segments_blocked(self.blocked, ua, ub)  # noqa: E731
-            out[idx[todo]] = traverse(ua[todo], ub[todo])
+                out[idx[todo]] = grid_kernels.segments_blocked(self.blocked, ua[todo], ub[todo], strict_corners)
+            else:
+                out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo], strict_corners)
         return out
 
-    def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         out = np.empty(len(ua), dtype=bool)
         span = np.abs(ub - ua).sum(axis=1) + 3  # traversal entries per segment (upper bound)
         cum = np.cumsum(span)
         cuts = np.searchsorted(cum, np.arange(1, int(cum[-1] // _CHUNK_ENTRIES) + 1) * _CHUNK_ENTRIES)
         edges = np.unique(np.concatenate([[0], cuts, [len(ua)]]))
         for start, stop in zip(edges[:-1], edges[1:]):
-            out[start:stop] = self._traverse(ua[start:stop], ub[start:stop])
+            out[start:stop] = self._traverse(ua[start:stop], ub[start:stop], strict_corners)
         return out
 
     def _screen(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -193,7 +198,7 @@ class BlockedGrid:
         out[inside] = self._bound[rows[inside], cols[inside]]
         return out
 
-    def _traverse(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def _traverse(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         m = len(ua)
         d = ub - ua
         lo = np.minimum(ua, ub)
@@ -224,6 +229,15 @@ class BlockedGrid:
         cols = np.floor(pts[:, 0]).astype(np.int64)
         rows = np.floor(pts[:, 1]).astype(np.int64)
         hits = self._blocked_at(rows, cols)
+        if strict_corners:  # pieces of (nearly) zero length inside the segment: a corner point
+            t0, t1 = t[:-1][same], t[1:][same]
+            length = np.sqrt(d[mid_seg, 0] * d[mid_seg, 0] + d[mid_seg, 1] * d[mid_seg, 1])
+            at = np.flatnonzero((t0 > 0) & (t1 < 1) & ((t1 - t0) * length <= grid_kernels.CORNER_TOLERANCE))
+            if len(at):
+                cr, cc = np.rint(pts[at, 1]).astype(np.int64), np.rint(pts[at, 0]).astype(np.int64)
+                for dr in (-1, 0):
+                    for dc in (-1, 0):
+                        hits[at] |= self._blocked_at(cr + dr, cc + dc)
         return np.bincount(mid_seg[hits], minlength=m) > 0
 
     # -- fields ----------------------------------------------------------------------------------

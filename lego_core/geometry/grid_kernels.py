@@ -22,6 +22,8 @@ except ImportError:  # pragma: no cover - depends on the installation
 
 #: False when numba does not import; callers then use their numpy paths.
 AVAILABLE = numba is not None
+#: Cells: a segment passing this close to a cell corner passes through it (``strict_corners``).
+CORNER_TOLERANCE = 1e-9
 
 
 def _njit(fn):
@@ -29,7 +31,7 @@ def _njit(fn):
 
 
 @_njit
-def _segments_blocked(blocked, ua, ub):  # pragma: no cover - compiled
+def _segments_blocked(blocked, ua, ub, strict_corners):  # pragma: no cover - compiled
     h, w = blocked.shape
     m = ua.shape[0]
     out = np.zeros(m, dtype=np.bool_)
@@ -53,20 +55,35 @@ def _segments_blocked(blocked, ua, ub):  # pragma: no cover - compiled
         for i in range(t.shape[0]):
             t[i] = min(max(t[i], 0.0), 1.0)
         t.sort()
+        length = np.sqrt(dx * dx + dy * dy)
         for i in range(t.shape[0] - 1):
             tm = 0.5 * (t[i] + t[i + 1])
-            col = int(np.floor(ax + tm * dx))
-            row = int(np.floor(ay + tm * dy))
+            px = ax + tm * dx
+            py = ay + tm * dy
+            col = int(np.floor(px))
+            row = int(np.floor(py))
             if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
                 out[s] = True
                 break
+            if strict_corners and 0.0 < t[i] and t[i + 1] < 1.0 and (t[i + 1] - t[i]) * length <= CORNER_TOLERANCE:
+                cx = int(np.rint(px))  # through (or within CORNER_TOLERANCE of) a cell corner:
+                cy = int(np.rint(py))  # all four cells there count
+                for rr in range(cy - 1, cy + 1):
+                    for cc in range(cx - 1, cx + 1):
+                        if rr < 0 or rr >= h or cc < 0 or cc >= w or blocked[rr, cc]:
+                            out[s] = True
+                if out[s]:
+                    break
     return out
 
 
-def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
-    """bool[m]: ``BlockedGrid._traverse``'s answer for finite segments ``ua[i]-ub[i]`` in cell units."""
+def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
+    """bool[m]: ``BlockedGrid._traverse``'s answer for finite segments ``ua[i]-ub[i]`` in cell units
+    (``strict_corners``: also blocked when it passes within ``CORNER_TOLERANCE`` cells of a corner
+    of a blocked cell, as ``_traverse(..., strict_corners=True)``)."""
     return _segments_blocked(np.ascontiguousarray(blocked, dtype=np.bool_),
-                             np.ascontiguousarray(ua, dtype=np.float64), np.ascontiguousarray(ub, dtype=np.float64))
+                             np.ascontiguousarray(ua, dtype=np.float64), np.ascontiguousarray(ub, dtype=np.float64),
+                             bool(strict_corners))
 
 
 def _warm() -> None:
@@ -75,6 +92,7 @@ def _warm() -> None:
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
     blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
+    segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)), strict_corners=True)
 
 
 if AVAILABLE:

@@ -35,12 +35,13 @@ _lock = threading.Lock()
 _builders: "weakref.WeakSet[threading.Thread]" = weakref.WeakSet()  # background builds (running or done)
 
 
-def prune_path(domain, path: np.ndarray, max_rounds: int = 64) -> np.ndarray:
+def prune_path(domain, path: np.ndarray, max_rounds: int = 64, edges_valid=None) -> np.ndarray:
     """Drop path vertices while the path stays valid: each round tests, in one batched edge check,
     every other interior vertex (alternating parity) for a free segment between its two neighbours
     and drops those that have one; stops when two rounds in a row drop nothing. Like greedy
     shortcutting it keeps a subset of the vertices, in ~log(k) calls instead of ~k (256 x 256 maze:
-    3.9 vs 70.7 ms per query for the same cost)."""
+    3.9 vs 70.7 ms per query for the same cost). ``edges_valid``: the edge test, default the domain's."""
+    check = edges_valid or domain.edges_valid
     path = np.asarray(path, dtype=float)
     idle = 0
     for r in range(max_rounds):
@@ -50,7 +51,7 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64) -> np.ndarray:
         if len(mid) == 0:
             idle += 1
             continue
-        ok = domain.edges_valid(path[mid - 1], path[mid + 1])
+        ok = check(path[mid - 1], path[mid + 1])
         idle = 0 if ok.any() else idle + 1
         keep = np.ones(len(path), dtype=bool)
         keep[mid[ok]] = False

@@ -265,14 +265,15 @@ def astar_grid_path(domain, start, goal) -> GridPath:
 
 def cold_grid_path(domain, start, goal) -> GridPath:
     """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
-    the straight segment when the domain's edge test accepts it (``cells`` empty for both), else
+    the straight segment when the grid's strict-corner test accepts it (which implies the domain's
+    edge test; ``cells`` empty for both), else
     ``astar_grid_path`` when numba is installed (its failure is final: the A* is exact), else
     ``corridor_grid_path`` with each of ``COLD_CORRIDOR_FACTORS``, else ``early_exit_grid_path``;
     the last one's failure when all fail."""
     pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
     if np.array_equal(pts[0], pts[1]) and not domain.grid.points_blocked(pts[:1])[0]:
         return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))
-    if domain.edges_valid(pts[:1], pts[1:])[0]:
+    if not domain.grid.segments_blocked(pts[:1], pts[1:], strict_corners=True)[0]:  # implies edges_valid
         return GridPath(True, pts, float(np.linalg.norm(pts[1] - pts[0])), np.zeros((0, 2), dtype=np.int64))
     if grid_astar.AVAILABLE:
         return astar_grid_path(domain, pts[0], pts[1])

@@ -79,3 +79,31 @@ def test_small_batches_take_the_kernel_and_answer_as_the_numpy_traversal():
     ua, ub = (a - grid.origin) / grid.resolution, (b - grid.origin) / grid.resolution
     want = grid._traverse_chunked(ua[6:], ub[6:])
     assert got[:6].all() and np.array_equal(got[6:], want)
+
+
+def test_strict_corners_block_a_segment_through_a_blocked_cells_corner_in_both_traversals():
+    blocked = np.zeros((3, 3), dtype=bool)
+    blocked[0, 0] = True  # x in [0, 1), y in [0, 1)
+    grid = BlockedGrid(blocked, 1.0)
+    a, b = np.array([[0.5, 1.5]]), np.array([[1.5, 0.5]])  # through the corner (1, 1) of that cell
+    assert not grid._traverse_chunked(a, b)[0] and not grid_kernels.segments_blocked(blocked, a, b)[0]
+    assert grid._traverse_chunked(a, b, strict_corners=True)[0]
+    assert grid_kernels.segments_blocked(blocked, a, b, strict_corners=True)[0]
+    assert grid.segments_blocked(a, b, strict_corners=True)[0] and not grid.segments_blocked(a, b)[0]
+    far = np.array([[2.5, 2.5]]), np.array([[1.5, 1.5]])  # through corner (2, 2): its cells are free
+    assert not grid.segments_blocked(*far, strict_corners=True)[0]
+
+
+@pytest.mark.parametrize("seed", [3, 4])
+def test_strict_corner_traversals_agree_and_are_never_looser(seed):
+    rng = np.random.default_rng(seed)
+    h, w = rng.integers(5, 40, size=2)
+    grid = BlockedGrid(rng.random((h, w)) < 0.15, resolution=1.0)
+    a, b = _degenerate_segments(rng, h, w, 3000)
+    c = np.floor(a[:500]) + 0.5  # centre to centre: many pass exactly through corners
+    d = c + rng.integers(-6, 7, (500, 2))
+    a, b = np.vstack([a, c]), np.vstack([b, d])
+    strict = grid._traverse_chunked(a, b, strict_corners=True)
+    assert np.array_equal(grid_kernels.segments_blocked(grid.blocked, a, b, strict_corners=True), strict)
+    default = grid._traverse_chunked(a, b)
+    assert (strict >= default).all() and (strict > default).any()
