@@ -193,3 +193,19 @@ def test_a_cold_query_between_disconnected_regions_is_no_valid_path():
     res = plan(warm)  # known at once: no search
     assert res.error_code == ErrorCode.NO_VALID_PATH and "grid_search_time" not in res.stats
     assert OccupancyGridDomain(data, 0.1).same_component([0.5, 0.5], [3.5, 0.5], compute=False) is None
+
+
+def test_without_the_compiled_astar_the_corridors_answer(monkeypatch):
+    from lego_core.search import grid_astar
+
+    monkeypatch.setattr(grid_astar, "AVAILABLE", False)
+    rng = np.random.default_rng(8)
+    d = mg.room_grid(80, rooms=4, door=6, seed=2, resolution=0.1).domain(robot_radius=0.2)
+    free = np.argwhere(~d.grid.blocked)
+    for _ in range(6):
+        a, b = free[rng.integers(len(free), size=2)]
+        s, g = d.grid.cell_centers(*a), d.grid.cell_centers(*b)
+        found = cold_grid_path(d, s, g)
+        assert found.success == grid_shortest_path(d, s, g).success
+        if found.success:
+            assert_valid(d, found.path, s, g)
