@@ -23,7 +23,10 @@ _CHUNK_ENTRIES = 4_000_000
 # Cells between two screening points of a segment (``BlockedGrid._screen``; docs/measurements.md).
 _SCREEN_STEP = 3.0
 # Batches of at most this many segments go straight to the compiled traversal (when numba is
-# installed: lego_core.geometry.grid_kernels), larger ones through the screen first.
+# installed: lego_core.geometry.grid_kernels), larger ones through the screen first: on the
+# 2000 x 2000 warehouse the kernel alone took 0.02 against 0.07 ms for 10 segments, and within
+# +-8 % of screen + kernel at 512; at 5000 segments of ~60 cells the screen saves 13 %
+# (docs/measurements.md, "Session 6: ingest and cold query").
 _KERNEL_BATCH = 512
 
 
