@@ -27,9 +27,8 @@ def _old_inflated(blocked, resolution, radius):
     return dist * resolution <= radius, bound
 
 
-def test_cv2_is_the_backend_when_installed():
+def test_cv2_is_the_backend():
     # the project pins opencv-python-headless (requirements.lock); scipy is only the fallback
-    pytest.importorskip("cv2")
     assert edt.have_cv2()
 
 

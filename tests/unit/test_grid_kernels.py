@@ -10,12 +10,10 @@ from lego_core.geometry import grid_kernels
 from lego_core.search import grid_astar
 from lego_core.search.grid_search import grid_shortest_path
 
-pytestmark = pytest.mark.skipif(not (grid_kernels.AVAILABLE and grid_astar.AVAILABLE), reason="numba is not installed")
 
-
-def test_numba_is_installed():
+def test_numba_is_installed_and_the_kernels_are_used():
     # pinned in requirements.lock; the numpy paths are only the fallback
-    pytest.importorskip("numba")
+    assert grid_kernels.AVAILABLE and grid_astar.AVAILABLE
 
 
 def _degenerate_segments(rng, h, w, m):
