@@ -206,20 +206,59 @@ def path_cost(domain: Domain, path: np.ndarray) -> float:
     return float(domain.edge_cost(path[:-1], path[1:]).sum())
 
 
-def shortcut_path(domain: Domain, path: np.ndarray) -> np.ndarray:
-    """Greedy shortcutting: from each kept state jump to the farthest later state in free line of sight."""
+def shortcut_path(domain: Domain, path: np.ndarray, edges_valid=None) -> np.ndarray:
+    """Greedy shortcutting: from each kept state jump to the farthest later state in free line of
+    sight (``edges_valid``: the edge test, default the domain's)."""
     if len(path) <= 2:
         return path
+    check = edges_valid or domain.edges_valid
     out = [path[0]]
     i = 0
     while i < len(path) - 1:
         later = path[i + 1:]
-        ok = domain.edges_valid(np.repeat(path[i][None], len(later), axis=0), later)
+        ok = check(np.repeat(path[i][None], len(later), axis=0), later)
         ok[0] = True  # the path edge itself is valid
         j = i + 1 + int(np.flatnonzero(ok).max())
         out.append(path[j])
         i = j
     return np.array(out)
+
+
+#: ``shortest_shortcut``'s limit: paths of at most this many vertices have all their vertex pairs
+#: checked in one batched edge test (496 segments); 200 x 200 grid answers have 11 vertices median,
+#: 107 at most (docs/measurements.md, "Session 6: ingest and cold query").
+SHORTCUT_ALL_PAIRS_MAX = 32
+
+
+def shortest_shortcut(domain: Domain, path: np.ndarray, edges_valid=None) -> np.ndarray | None:
+    """The shortest path through a subsequence of ``path``'s states (both ends kept) all of whose
+    segments the domain's edge test accepts, or None if there is none (a segment of ``path`` itself
+    is rejected). Every pair of states is checked in one batched edge test, then a shortest path in
+    that visibility DAG (states in path order): no longer than greedy shortcutting's result, in one
+    call instead of one per kept state. Every segment of the result was checked, so the result
+    needs no further check. For paths of up to ``SHORTCUT_ALL_PAIRS_MAX`` states (pairs grow as k^2).
+    ``edges_valid``: the edge test, default the domain's (the cold grid query passes a stricter one)."""
+    path = np.asarray(path, dtype=float)
+    k = len(path)
+    if k < 2:
+        return path
+    i, j = np.triu_indices(k, 1)
+    ok = (edges_valid or domain.edges_valid)(path[i], path[j])
+    cost = np.full((k, k), np.inf)
+    cost[i[ok], j[ok]] = domain.edge_cost(path[i[ok]], path[j[ok]])
+    best = np.full(k, np.inf)
+    best[0] = 0.0
+    prev = np.zeros(k, dtype=np.int64)
+    for b in range(1, k):
+        total = best[:b] + cost[:b, b]
+        a = int(np.argmin(total))
+        best[b], prev[b] = total[a], a
+    if not np.isfinite(best[-1]):
+        return None
+    keep = [k - 1]
+    while keep[-1] != 0:
+        keep.append(int(prev[keep[-1]]))
+    return path[keep[::-1]]
 
 
 class Planner:
@@ -318,9 +357,23 @@ class Planner:
         tg = time.perf_counter()
         found = cold_grid_path(self.domain, start, goal)
         path = found.path
-        if found.success and self.config.shortcut:  # pruning first: fewer states for the greedy pass
-            path = shortcut_path(self.domain, prune_path(self.domain, path))
-        valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())
+        # Shortcuts between cell centres can pass exactly through the corner of a blocked cell,
+        # which the exact test counts as one of the four cells there; a robot's poses sampled on
+        # such a segment round into any of them, so these shortcuts must clear all four.
+        strict = lambda a, b: ~self.domain.grid.segments_blocked(a, b, strict_corners=True)  # noqa: E731
+        checked = False
+        if found.success and self.config.shortcut:
+            if len(path) > SHORTCUT_ALL_PAIRS_MAX:  # pruning first: fewer states for the shortcuts
+                path = prune_path(self.domain, path, edges_valid=strict)
+            if len(path) <= SHORTCUT_ALL_PAIRS_MAX:
+                path = shortest_shortcut(self.domain, path, edges_valid=strict)  # None: a segment is rejected
+                checked = True
+            else:
+                path = shortcut_path(self.domain, path, edges_valid=strict)
+        if checked:  # every segment passed the strict test, which implies the domain's
+            valid = path is not None
+        else:
+            valid = found.success and bool(self.domain.edges_valid(path[:-1], path[1:]).all())
         stats["grid_search_time"] = time.perf_counter() - tg
         if not valid:
             return None
@@ -350,7 +403,11 @@ class Planner:
         return self.world.halton_graph(self.config.halton_seed, n_halton, self.radius_for(num_samples))
 
     # -- validation ------------------------------------------------------------------------------
-    def _validate(self, start, goal, tolerance: float) -> tuple[np.ndarray, np.ndarray]:
+    def _validate(self, start, goal, tolerance: float, components: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """(start, goal) checked (the goal possibly moved within ``tolerance``), else PlanningError;
+        ``components`` False: ask ``domain.same_component`` only if it need not compute anything (a
+        cold grid query asks again if its search fails: on a fresh 200 x 200 map the labelling was
+        ~10 % of the query; a warmed-up world has it already)."""
         d = self.domain
         try:
             start = np.asarray(start, dtype=float).reshape(d.dim)
@@ -375,11 +432,16 @@ class Planner:
                 raise PlanningError(ErrorCode.GOAL_OCCUPIED,
                                     f"goal {goal.tolist()} is occupied and no free state lies within {tolerance} of it")
             goal = np.asarray(moved, dtype=float)
-        if d.same_component(start, goal) is False:
+        self._check_component(start, goal, compute=components)
+        return start, goal
+
+    def _check_component(self, start: np.ndarray, goal: np.ndarray, compute: bool = True) -> None:
+        """PlanningError(NO_VALID_PATH) when the domain knows start and goal cannot be joined
+        (``compute`` False: only if it knows that without computing anything)."""
+        if self.domain.same_component(start, goal, compute=compute) is False:
             raise PlanningError(ErrorCode.NO_VALID_PATH,
                                 f"start {start.tolist()} and goal {goal.tolist()} lie in different connected "
                                 "regions of free space: no path exists")
-        return start, goal
 
     # -- planning --------------------------------------------------------------------------------
     def plan(self, start, goal, *, num_samples: int | None = None, timeout: float | None = None,
@@ -393,7 +455,8 @@ class Planner:
         try:
             n, budget, tolerance = self._overrides(num_samples, timeout, goal_tolerance)
             deadline = t0 + budget
-            start, goal = self._validate(start, goal, tolerance)
+            cold = self._map_roadmap_mode() == "map" and self.cold_grid_applies(budget)
+            start, goal = self._validate(start, goal, tolerance, components=not cold)
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),
                               time.perf_counter() - t0, stats)
@@ -401,13 +464,14 @@ class Planner:
         try:
             map_later = self._map_roadmap_mode() is not None  # the map roadmap may answer after sampling
             if self._map_roadmap_mode() == "map":
-                cold = self.cold_grid_applies(budget)
                 map_later = build_after = MapRoadmap.ready(self.domain) is None  # asked again only if still building
                 answer = self._plan_on_map(start, goal, t0, stats)
                 if answer is None and cold:
                     answer = self._plan_on_grid(start, goal, t0, stats)
                 if answer is not None:
                     return answer
+            if cold:  # its validation left this to the grid search, which found no path
+                self._check_component(start, goal)
             return self._plan(start, goal, n, deadline, t0, stats, seed, keep_roadmap, map_later)
         except PlanningError as err:
             return PlanResult(False, err.code, err.message, np.zeros((0, self.domain.dim)), float("inf"),

@@ -15,10 +15,19 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import ndimage
 
+from lego_core.geometry import grid_kernels
+from lego_core.geometry.edt import free_distance, free_distance_f64, inflated_mask
+
 # Upper bound on traversal entries (segment x crossed-cell) per numpy chunk.
 _CHUNK_ENTRIES = 4_000_000
 # Cells between two screening points of a segment (``BlockedGrid._screen``; docs/measurements.md).
 _SCREEN_STEP = 3.0
+# Batches of at most this many segments go straight to the compiled traversal (when numba is
+# installed: lego_core.geometry.grid_kernels), larger ones through the screen first: on the
+# 2000 x 2000 warehouse the kernel alone took 0.02 against 0.07 ms for 10 segments, and within
+# +-8 % of screen + kernel at 512; at 5000 segments of ~60 cells the screen saves 13 %
+# (docs/measurements.md, "Session 6: ingest and cold query").
+_KERNEL_BATCH = 512
 
 
 @dataclass(eq=False)
@@ -83,7 +92,7 @@ class BlockedGrid:
         return out
 
     # -- segments --------------------------------------------------------------------------------
-    def segments_blocked(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    def segments_blocked(self, a: np.ndarray, b: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         """bool[m]: segment a[i]-b[i] passes through a blocked cell (or leaves the grid).
 
         Exact traversal, not sampling: the parameters where the segment crosses vertical and
@@ -91,6 +100,11 @@ class BlockedGrid:
         each piece's midpoint is looked up. A segment that passes exactly through a cell corner
         also checks the diagonal cell it touches; one that runs exactly along a boundary line is
         checked against the cells on its upper/right side.
+
+        ``strict_corners``: a segment passing through a cell corner (within
+        ``grid_kernels.CORNER_TOLERANCE`` cells: 1e-9) is also blocked when any of the four cells
+        there is. Stricter than the default, never looser; for paths that are sampled afterwards
+        (a pose on a corner rounds into any of its four cells).
         """
         a = np.asarray(a, dtype=float).reshape(-1, 2)
         b = np.asarray(b, dtype=float).reshape(-1, 2)
@@ -102,22 +116,28 @@ class BlockedGrid:
             return out
         ua = (a[idx] - self.origin) / self.resolution
         ub = (b[idx] - self.origin) / self.resolution
+        if grid_kernels.AVAILABLE and len(idx) <= _KERNEL_BATCH:
+            out[idx] = grid_kernels.segments_blocked(self.blocked, ua, ub, strict_corners)
+            return out
         screen = self._screen(ua, ub)
         out[idx[screen == 1]] = True
         out[idx[screen == 0]] = False
         todo = np.flatnonzero(screen < 0)
         if len(todo):
-            out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo])
+            if grid_kernels.AVAILABLE:
+                out[idx[todo]] = grid_kernels.segments_blocked(self.blocked, ua[todo], ub[todo], strict_corners)
+            else:
+                out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo], strict_corners)
         return out
 
-    def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         out = np.empty(len(ua), dtype=bool)
         span = np.abs(ub - ua).sum(axis=1) + 3  # traversal entries per segment (upper bound)
         cum = np.cumsum(span)
         cuts = np.searchsorted(cum, np.arange(1, int(cum[-1] // _CHUNK_ENTRIES) + 1) * _CHUNK_ENTRIES)
         edges = np.unique(np.concatenate([[0], cuts, [len(ua)]]))
         for start, stop in zip(edges[:-1], edges[1:]):
-            out[start:stop] = self._traverse(ua[start:stop], ub[start:stop])
+            out[start:stop] = self._traverse(ua[start:stop], ub[start:stop], strict_corners)
         return out
 
     def _screen(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
@@ -174,14 +194,14 @@ class BlockedGrid:
         """Lower bound (cells) on the distance from any point of cell (row, col) to any blocked cell
         or the outside of the grid; -inf for cells off the grid."""
         if self._bound is None:
-            self._set_bound(ndimage.distance_transform_edt(~self.blocked).astype(np.float32))
+            self._set_bound(free_distance(self.blocked))
         h, w = self.blocked.shape
         inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
         out = np.full(rows.shape, -np.inf)
         out[inside] = self._bound[rows[inside], cols[inside]]
         return out
 
-    def _traverse(self, ua: np.ndarray, ub: np.ndarray) -> np.ndarray:
+    def _traverse(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         m = len(ua)
         d = ub - ua
         lo = np.minimum(ua, ub)
@@ -212,6 +232,15 @@ class BlockedGrid:
         cols = np.floor(pts[:, 0]).astype(np.int64)
         rows = np.floor(pts[:, 1]).astype(np.int64)
         hits = self._blocked_at(rows, cols)
+        if strict_corners:  # pieces of (nearly) zero length inside the segment: a corner point
+            t0, t1 = t[:-1][same], t[1:][same]
+            length = np.sqrt(d[mid_seg, 0] * d[mid_seg, 0] + d[mid_seg, 1] * d[mid_seg, 1])
+            at = np.flatnonzero((t0 > 0) & (t1 < 1) & ((t1 - t0) * length <= grid_kernels.CORNER_TOLERANCE))
+            if len(at):
+                cr, cc = np.rint(pts[at, 1]).astype(np.int64), np.rint(pts[at, 0]).astype(np.int64)
+                for dr in (-1, 0):
+                    for dc in (-1, 0):
+                        hits[at] |= self._blocked_at(cr + dr, cc + dc)
         return np.bincount(mid_seg[hits], minlength=m) > 0
 
     # -- fields ----------------------------------------------------------------------------------
@@ -222,7 +251,7 @@ class BlockedGrid:
                 h, w = self.blocked.shape
                 clr = np.full((h, w), np.hypot(h, w) * self.resolution)
             else:
-                clr = ndimage.distance_transform_edt(~self.blocked) * self.resolution
+                clr = free_distance_f64(self.blocked) * self.resolution
             clr.setflags(write=False)
             self._clearance = clr
         return self._clearance
@@ -231,14 +260,15 @@ class BlockedGrid:
         """A new grid where every cell within ``radius`` metres of a blocked cell is blocked."""
         if radius <= 0 or not self.blocked.any():
             return BlockedGrid(self.blocked.copy(), self.resolution, self.origin)
-        # EDT of the free cells: distance (cells) from each cell centre to the nearest blocked centre.
-        dist = ndimage.distance_transform_edt(~self.blocked)
-        out = BlockedGrid(dist * self.resolution <= radius, self.resolution, self.origin)  # float64: exact ties
-        # The screen's clearance bound from the same transform: the distance to an obstacle centre is
-        # 1-Lipschitz, so an inflated cell's centre is at least dist - radius away (no second EDT).
-        bound = dist.astype(np.float32)
-        bound -= np.float32(radius / self.resolution)
-        out._set_bound(bound)
+        # One EDT of the free cells (distance in cells from each cell centre to the nearest blocked
+        # centre, float32; lego_core.geometry.edt): the inflation, decided exactly as
+        # dist * resolution <= radius in float64, and the screen's clearance bound: the distance to
+        # an obstacle centre is 1-Lipschitz, so an inflated cell's centre is at least dist - radius
+        # away (no second EDT).
+        mask, dist = inflated_mask(self.blocked, self.resolution, radius)
+        out = BlockedGrid(mask, self.resolution, self.origin)
+        dist -= np.float32(radius / self.resolution)
+        out._set_bound(dist)
         return out
 
     def nearest_free(self, point: np.ndarray, tolerance: float) -> np.ndarray | None:

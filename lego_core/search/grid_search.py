@@ -26,7 +26,9 @@ over many queries on one map) costs more than the query: ``cold_grid_path`` trie
 segment, then ``corridor_grid_path`` (an early-exit search on a coarse grid, then the exact cell
 graph of only the fine cells near the coarse path), then ``early_exit_grid_path`` (MCP's early-exit
 4-connected search on the whole fine grid). Each returns straight runs merged into single
-segments (start, the cells where the direction changes, goal).
+segments (start, the cells where the direction changes, goal). With numba installed the
+corridors are replaced by ``astar_grid_path``, a compiled early-exit A* with the same moves
+(``search.grid_astar``): exact, and 6x faster than the corridor search on 200 x 200 maps.
 """
 from __future__ import annotations
 
@@ -37,6 +39,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
+
+from lego_core.search import grid_astar
 
 CONNECTIVITIES = (8, 16)
 
@@ -190,6 +194,11 @@ def early_exit_grid_path(domain, start, goal) -> GridPath:
 
 #: corridor_grid_path's coarse cells: COARSE_FACTOR x COARSE_FACTOR fine cells each.
 COARSE_FACTOR = 2
+#: cold_grid_path's corridors, coarsest first: on bench_cold's 200 x 200 maps a 4x-coarser corridor
+#: holds a fine path for 69 % of the queries in 1.0 ms median, the 2x one for 89 % in 1.9 ms (its
+#: coarse search on 4x the cells), so 4x then 2x answers most queries in about half the time;
+#: docs/measurements.md, "Session 6: ingest and cold query".
+COLD_CORRIDOR_FACTORS = (4, 2)
 
 
 def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin: int = 1) -> GridPath:
@@ -211,9 +220,7 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
     blocked = grid.blocked
     h, w = blocked.shape
     hc, wc = -(-h // factor), -(-w // factor)
-    padded = np.ones((hc * factor, wc * factor), dtype=bool)
-    padded[:h, :w] = blocked
-    coarse_blocked = padded.reshape(hc, factor, wc, factor).all(axis=(1, 3))
+    coarse_blocked = _coarsen(blocked, factor)
     mcp = MCP_Geometric(np.where(coarse_blocked, np.inf, 1.0), fully_connected=True)
     cs_, cg_ = (s[0] // factor, s[1] // factor), (g[0] // factor, g[1] // factor)
     mcp.find_costs([cs_], [cg_], find_all_ends=True)
@@ -221,16 +228,19 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
         coarse = np.asarray(mcp.traceback(cg_), dtype=np.int64).reshape(-1, 2)
     except ValueError:
         return _fail(f"no coarse grid path from {pts[0].tolist()} to {pts[1].tolist()}")
-    lo = np.maximum(coarse.min(axis=0) - margin, 0) * factor
-    hi = np.minimum((coarse.max(axis=0) + margin + 1) * factor, (h, w))
-    band = np.zeros((hc + 2 * margin, wc + 2 * margin), dtype=bool)  # coarse cells near the path
+    clo = np.maximum(coarse.min(axis=0) - margin, 0)  # the coarse bounding box of the corridor
+    chi = np.minimum(coarse.max(axis=0) + margin + 1, (hc, wc))
+    lo, hi = clo * factor, np.minimum(chi * factor, (h, w))
+    span = chi - clo
+    band = np.zeros((span[0] + 2 * margin, span[1] + 2 * margin), dtype=bool)  # coarse cells near the path
+    rel = coarse - clo
     for dr in range(2 * margin + 1):
         for dc in range(2 * margin + 1):
-            band[coarse[:, 0] + dr, coarse[:, 1] + dc] = True
-    band = band[margin:margin + hc, margin:margin + wc]
-    near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[lo[0]:hi[0], lo[1]:hi[1]]
+            band[rel[:, 0] + dr, rel[:, 1] + dc] = True
+    band = band[margin:margin + span[0], margin:margin + span[1]]
+    near = np.repeat(np.repeat(band, factor, axis=0), factor, axis=1)[:hi[0] - lo[0], :hi[1] - lo[1]]
     sub = blocked[lo[0]:hi[0], lo[1]:hi[1]] | ~near
-    cells = _cell_path(_GridCache(), sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]), 8)
+    cells = _free_cell_path(sub, (s[0] - lo[0], s[1] - lo[1]), (g[0] - lo[0], g[1] - lo[1]))
     if cells is None:
         return _fail(f"the coarse corridor from {pts[0].tolist()} to {pts[1].tolist()} holds no grid path")
     cells = cells + lo
@@ -239,17 +249,41 @@ def corridor_grid_path(domain, start, goal, factor: int = COARSE_FACTOR, margin:
     return GridPath(True, path, cost, cells)
 
 
+def astar_grid_path(domain, start, goal) -> GridPath:
+    """``grid_shortest_path``'s optimum (8-connected, no corner cuts) by the compiled early-exit A*
+    (``search.grid_astar``; numba required), straight runs merged as in ``corridor_grid_path``."""
+    grid = domain.grid
+    pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
+    if grid.points_blocked(pts).any():
+        return _fail(f"start {pts[0].tolist()} or goal {pts[1].tolist()} is blocked or outside the map")
+    (rs, rg), (cs, cg) = grid.cells_of(pts)
+    cells = grid_astar.astar8(grid.blocked, (int(rs), int(cs)), (int(rg), int(cg)))
+    if cells is None:
+        return _fail(f"no grid path from {pts[0].tolist()} to {pts[1].tolist()}")
+    path = np.vstack([pts[0], grid.cell_centers(*_turning_cells(cells).T), pts[1]])
+    cost = float(np.linalg.norm(np.diff(path, axis=0), axis=1).sum())
+    return GridPath(True, path, cost, cells)
+
+
 def cold_grid_path(domain, start, goal) -> GridPath:
     """A valid grid path for a map's first query, cheapest first: start alone when it is the goal,
-    the straight segment when the domain's edge test accepts it (``cells`` empty for both), else
-    ``corridor_grid_path``, else ``early_exit_grid_path``; the last one's failure when all fail."""
+    the straight segment when the grid's strict-corner test accepts it (which implies the domain's
+    edge test; ``cells`` empty for both), else
+    ``astar_grid_path`` when numba is installed (its failure is final: the A* is exact), else
+    ``corridor_grid_path`` with each of ``COLD_CORRIDOR_FACTORS``, else ``early_exit_grid_path``;
+    the last one's failure when all fail."""
     pts = np.stack([np.asarray(start, float).reshape(2), np.asarray(goal, float).reshape(2)])
     if np.array_equal(pts[0], pts[1]) and not domain.grid.points_blocked(pts[:1])[0]:
         return GridPath(True, pts[:1], 0.0, np.zeros((0, 2), dtype=np.int64))
-    if domain.edges_valid(pts[:1], pts[1:])[0]:
+    if not domain.grid.segments_blocked(pts[:1], pts[1:], strict_corners=True)[0]:  # implies edges_valid
         return GridPath(True, pts, float(np.linalg.norm(pts[1] - pts[0])), np.zeros((0, 2), dtype=np.int64))
-    found = corridor_grid_path(domain, pts[0], pts[1])
-    return found if found.success else early_exit_grid_path(domain, pts[0], pts[1])
+    if grid_astar.AVAILABLE:
+        return astar_grid_path(domain, pts[0], pts[1])
+    for factor in COLD_CORRIDOR_FACTORS:
+        found = corridor_grid_path(domain, pts[0], pts[1], factor=factor)
+        if found.success:
+            return found
+    return early_exit_grid_path(domain, pts[0], pts[1])
 
 
 def _turning_cells(cells: np.ndarray) -> np.ndarray:
@@ -260,6 +294,59 @@ def _turning_cells(cells: np.ndarray) -> np.ndarray:
     turns = (step[1:] != step[:-1]).any(axis=1)
     keep = np.concatenate([[True], turns, [True]])
     return cells[keep]
+
+
+def _coarsen(blocked: np.ndarray, factor: int) -> np.ndarray:
+    """bool (ceil(H / factor), ceil(W / factor)): a coarse cell is blocked when all its fine cells
+    are (cells beyond the grid count as blocked)."""
+    h, w = blocked.shape
+    hc, wc = -(-h // factor), -(-w // factor)
+    if h % factor or w % factor:
+        padded = np.ones((hc * factor, wc * factor), dtype=bool)
+        padded[:h, :w] = blocked
+    else:
+        padded = blocked
+    out = padded[0::factor, 0::factor].copy()
+    for i in range(factor):
+        for j in range(factor):
+            if i or j:
+                out &= padded[i::factor, j::factor]
+    return out
+
+
+def _free_cell_path(blocked: np.ndarray, s, g) -> np.ndarray | None:
+    """(k, 2) cells of a shortest 8-connected path (``grid_shortest_path``'s moves) from cell ``s``
+    to cell ``g`` (both free), or None: Dijkstra on a graph of only the free cells (a corridor's
+    bounding box is mostly blocked: ~15 % of its cells free on 200 x 200 maps)."""
+    h, w = blocked.shape
+    wp = w + 2
+    free = np.zeros((h + 2, wp), dtype=bool)  # a blocked border: every neighbour index is inside
+    free[1:-1, 1:-1] = ~blocked
+    free = free.ravel()
+    flat = np.flatnonzero(free)
+    n = len(flat)
+    ids = np.full(free.size, -1, dtype=np.int64)
+    ids[flat] = np.arange(n)
+    moves = _moves(8)
+    step = np.array([dr * wp + dc for dr, dc, _ in moves])
+    side_r = np.array([dr * wp if dc else 0 for dr, dc, _ in moves])  # 0: the cell itself (free)
+    side_c = np.array([dc if dr else 0 for dr, dc, _ in moves])
+    base = flat[:, None]
+    ok = free[base + step] & free[base + side_r] & free[base + side_c]  # (n, 8), all moves at once
+    src, move = np.nonzero(ok)  # row-major: sources ascending
+    dst = ids[flat[src] + step[move]]
+    length = np.array([np.hypot(dr, dc) for dr, dc, _ in moves])[move]
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
+    graph = sparse.csr_matrix((length, dst, indptr), shape=(n, n))
+    src, dst = int(ids[(s[0] + 1) * wp + s[1] + 1]), int(ids[(g[0] + 1) * wp + g[1] + 1])
+    dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
+    if not np.isfinite(dist[dst]):
+        return None
+    out = [dst]
+    while out[-1] != src:
+        out.append(int(pred[out[-1]]))
+    cells = flat[np.array(out[::-1], dtype=np.int64)]
+    return np.stack([cells // wp - 1, cells % wp - 1], axis=1)
 
 
 def _cell_path(cache: _GridCache, blocked: np.ndarray, s, g, connectivity: int) -> np.ndarray | None:
