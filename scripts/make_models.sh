@@ -1,12 +1,13 @@
 #!/usr/bin/env bash
 # Make the shipped models in models/ from scratch with the project's own commands.
 #
-#   scripts/make_models.sh            # all of them (about 25 min on 2 cores)
+#   scripts/make_models.sh            # all of them (several hours on 2 cores: the chain datasets dominate)
 #   scripts/make_models.sh 2d         # only the unit-square wall-world models (lego, sp, bottleneck, diverse)
 #   scripts/make_models.sh 2d-val     # re-make the 2D recipe's choices on validation worlds (after "2d")
 #   scripts/make_models.sh depot      # only the depot map model (a CVAE that serves only maps/depot.yaml)
 #   scripts/make_models.sh maps       # only the map-agnostic map model (the node's and lego-plan's default)
 #   scripts/make_models.sh snake5     # the snake5 models (lego, sp; ~20 min of data on 2 idle cores)
+#   scripts/make_models.sh chains     # the arm3 / arm7 / snake9 models (four schemes; ~2 h of data on one core)
 #   scripts/make_models.sh manip      # the manip7 / manip8 models (lego, sp, bottleneck, diverse; ~5 min)
 #
 # Datasets go to data/ (not tracked); each checkpoint records the dataset's path, sha256 and config.
@@ -98,6 +99,23 @@ if [ "$what" = all ] || [ "$what" = snake5 ]; then
   for scheme in lego sp; do
     $BIN/lego-train --dataset "data/${scheme}_snake5.npz" --out "models/${scheme}_snake5.pt" --seed 0 --threads 1 \
       --hidden 256 256 --kl-weight 0.05 --epochs 150 --patience 20
+  done
+fi
+
+if [ "$what" = all ] || [ "$what" = chains ]; then
+  # The other chain models of issue 14 (arm3, arm7, snake9): 1000 problems in 200 worlds each, the four
+  # schemes from one dataset pass; the condition's workspace occupancy re-derived at 32x32 and read by the
+  # small CNN (--condition-grid 32 --condition-encoder conv): on lego-bench's validation split it beat the
+  # paper's flat 10x10 grid (arm3 LEGO 0.54 vs 0.32, arm7 0.66 vs 0.22 of 50 problems; the arm3 ring's
+  # gaps are 0.04-0.06 wide, a 10x10 cell is 0.1; docs/measurements.md, "Session 6: chain models").
+  # Data ~35-45 min per domain on one loaded core (arm3's 4000-node dense graphs dominate).
+  for d in arm3 arm7 snake9; do
+    $BIN/lego-dataset --domain "$d" --worlds 200 --problems 5 --scheme lego,sp,bottleneck,diverse \
+      --workers "$WORKERS" --seed 0 --out "data/{scheme}_${d}.npz"
+    for scheme in lego sp bottleneck diverse; do
+      $BIN/lego-train --dataset "data/${scheme}_${d}.npz" --out "models/${scheme}_${d}.pt" --seed 0 --threads 1 \
+        --hidden 256 256 --kl-weight 0.05 --epochs 150 --patience 20 --condition-grid 32 --condition-encoder conv
+    done
   done
 fi
 

@@ -339,14 +339,22 @@ def _free_cell_path(blocked: np.ndarray, s, g) -> np.ndarray | None:
     indptr = np.concatenate([[0], np.cumsum(np.bincount(src, minlength=n))])
     graph = sparse.csr_matrix((length, dst, indptr), shape=(n, n))
     src, dst = int(ids[(s[0] + 1) * wp + s[1] + 1]), int(ids[(g[0] + 1) * wp + g[1] + 1])
+    nodes = _dijkstra_nodes(graph, src, dst)
+    if nodes is None:
+        return None
+    cells = flat[nodes]
+    return np.stack([cells // wp - 1, cells % wp - 1], axis=1)
+
+
+def _dijkstra_nodes(graph: sparse.csr_matrix, src: int, dst: int) -> np.ndarray | None:
+    """The node ids of a shortest ``src`` -> ``dst`` path of ``graph`` (scipy Dijkstra), or None."""
     dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
     if not np.isfinite(dist[dst]):
         return None
     out = [dst]
     while out[-1] != src:
         out.append(int(pred[out[-1]]))
-    cells = flat[np.array(out[::-1], dtype=np.int64)]
-    return np.stack([cells // wp - 1, cells % wp - 1], axis=1)
+    return np.array(out[::-1], dtype=np.int64)
 
 
 def _cell_path(cache: _GridCache, blocked: np.ndarray, s, g, connectivity: int) -> np.ndarray | None:
@@ -356,11 +364,7 @@ def _cell_path(cache: _GridCache, blocked: np.ndarray, s, g, connectivity: int) 
             graph = cache.graphs[connectivity] = cell_graph(blocked, connectivity)
     w = blocked.shape[1]
     src, dst = s[0] * w + s[1], g[0] * w + g[1]
-    dist, pred = dijkstra(graph, directed=True, indices=src, return_predecessors=True)
-    if not np.isfinite(dist[dst]):
+    flat = _dijkstra_nodes(graph, src, dst)
+    if flat is None:
         return None
-    out = [dst]
-    while out[-1] != src:
-        out.append(int(pred[out[-1]]))
-    flat = np.array(out[::-1], dtype=np.int64)
     return np.stack([flat // w, flat % w], axis=1)
