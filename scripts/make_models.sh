@@ -8,7 +8,7 @@
 #   scripts/make_models.sh maps       # only the map-agnostic map model (the node's and lego-plan's default)
 #   scripts/make_models.sh snake5     # the snake5 models (lego, sp; ~20 min of data on 2 idle cores)
 #   scripts/make_models.sh chains     # the arm3 / arm7 / snake9 models (four schemes; ~2 h of data on one core)
-#   scripts/make_models.sh manip      # the manip7 / manip8 models (lego, sp, bottleneck, diverse; ~5 min)
+#   scripts/make_models.sh manip      # the manip7 / manip8 models (lego, sp, bottleneck, diverse; ~35 min)
 #
 # Datasets go to data/ (not tracked); each checkpoint records the dataset's path, sha256 and config.
 set -euo pipefail
@@ -120,10 +120,11 @@ if [ "$what" = all ] || [ "$what" = chains ]; then
 fi
 
 if [ "$what" = all ] || [ "$what" = manip ]; then
-  # The manipulator models of issue 15: small (12 worlds x 5 problems per domain, ~2 min of data each on
-  # 2 cores), the four schemes from one dataset pass; not the paper's scale (docs/measurements.md).
+  # The manipulator models of issue 15: 40 worlds x 5 problems per domain (15-20 min of data each on one
+  # loaded core; on the validation split LEGO solved 0.25 / 0.40 of manip7 / manip8 against 0.20 / 0.35
+  # from 12 worlds x 5), the four schemes from one dataset pass; not the paper's scale (docs/measurements.md).
   for d in manip7 manip8; do
-    $BIN/lego-dataset --domain "$d" --worlds 12 --problems 5 --scheme lego,sp,bottleneck,diverse \
+    $BIN/lego-dataset --domain "$d" --worlds 40 --problems 5 --scheme lego,sp,bottleneck,diverse \
       --workers "$WORKERS" --seed 0 --out "data/{scheme}_${d}.npz"
     for scheme in lego sp bottleneck diverse; do
       $BIN/lego-train --dataset "data/${scheme}_${d}.npz" --out "models/${scheme}_${d}.pt" --seed 0 --threads 1 \
