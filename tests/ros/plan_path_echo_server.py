@@ -56,6 +56,12 @@ def main():
             executor.spin_once(timeout_sec=0.25)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:  # noqa: BLE001
+        # SIGTERM shuts the context down between rclpy.ok() and spin_once's wait set ("the given
+        # context is not valid", an RCLError, seen once in CI): a clean stop, as in
+        # lego_planner_ros/runner.py; anything while the context is still ok is a real failure
+        if rclpy.ok():
+            raise
     finally:
         executor.shutdown()
         node.destroy_node()
