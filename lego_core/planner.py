@@ -33,7 +33,7 @@ from lego_core.graphs.halton import halton_points
 from lego_core.graphs.roadmap import Roadmap, VertexKind, default_radius
 from lego_core.graphs.world import EdgeStatusCache, HaltonGraph, WorldRoadmaps
 from lego_core.problem import Problem
-from lego_core.samplers.base import DECODER_PRECISIONS, Sampler
+from lego_core.samplers.base import Sampler, check_decoder_precision
 from lego_core.samplers.classic import HaltonSampler
 from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
 from lego_core.samplers.registry import sampler_share
@@ -145,8 +145,7 @@ class PlannerConfig(ConfigMixin):
                 np.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
             raise ValueError(f"learned_radius_scale must lie in (0, 1] (or None: the domain's), "
                              f"got {self.learned_radius_scale}")
-        if self.decoder_precision not in DECODER_PRECISIONS:
-            raise ValueError(f"decoder_precision must be one of {list(DECODER_PRECISIONS)}, got {self.decoder_precision!r}")
+        check_decoder_precision(self.decoder_precision, "decoder_precision")
         if self.goal_tolerance < 0:
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
         if self.roadmap not in ROADMAPS:

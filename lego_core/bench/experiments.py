@@ -45,7 +45,7 @@ from lego_core.domains.registry import domain_entry, domain_names
 from lego_core.graphs.roadmap import VALID, default_radius
 from lego_core.planner import Planner, PlannerConfig
 from lego_core.problem import Problem
-from lego_core.samplers.base import DECODER_PRECISIONS
+from lego_core.samplers.base import check_decoder_precision
 from lego_core.samplers.registry import SamplerOptions, build_sampler, is_learned, sampler_names, sampler_share
 from lego_core.samplers.thinning import WALL_WORLD_SPACING
 from lego_core.search import shortest_path
@@ -103,7 +103,7 @@ class BenchConfig(ConfigMixin):
     shortcut: bool = False
     #: PlannerConfig.learned_radius_scale: learned nodes' r-disc radius over the roadmap's (1: the paper)
     learned_radius_scale: float = 1.0
-    #: the learned decoder's precision (samplers/learned.py DECODER_PRECISIONS; maps: bfloat16)
+    #: the learned decoder's precision (samplers.base.DECODER_PRECISIONS; maps: bfloat16)
     decoder_precision: str = "float32"
     split: str = "test"  # "test" (the tables) | "val" (worlds for choosing settings; see the module docstring)
 
@@ -120,8 +120,7 @@ class BenchConfig(ConfigMixin):
             raise ValueError(f"sizes must be >= 1, got {list(self.sizes)}")
         if not (math.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
             raise ValueError(f"learned_radius_scale must lie in (0, 1], got {self.learned_radius_scale}")
-        if self.decoder_precision not in DECODER_PRECISIONS:
-            raise ValueError(f"decoder_precision must be one of {list(DECODER_PRECISIONS)}, got {self.decoder_precision!r}")
+        check_decoder_precision(self.decoder_precision, "decoder_precision")
         if not (math.isfinite(self.robot_radius) and self.robot_radius >= 0):
             raise ValueError(f"robot_radius must be >= 0, got {self.robot_radius}")
         if self.gap not in (*GAP_WIDTHS, "mixed"):

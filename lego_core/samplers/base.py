@@ -15,6 +15,14 @@ from lego_core.problem import Problem
 DECODER_PRECISIONS = ("float32", "bfloat16")
 
 
+def check_decoder_precision(precision: str, what: str = "decoder precision") -> str:
+    """``precision`` if it is one of DECODER_PRECISIONS, else ValueError naming ``what`` (the one
+    check every config and sampler that takes a precision uses)."""
+    if precision not in DECODER_PRECISIONS:
+        raise ValueError(f"{what} must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
+    return precision
+
+
 @dataclass
 class SampleResult:
     states: np.ndarray  # (k, d) valid states, k <= n requested
@@ -67,8 +75,7 @@ class Sampler(ABC):
         (the CVAE sampler does); returns the precision in use. Samplers without one (classic ones,
         the map model, whose per-query work is numpy) compute in float32/float64 and return
         "float32". ``Planner`` calls it with its ``PlannerConfig.decoder_precision``."""
-        if precision not in DECODER_PRECISIONS:
-            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
+        check_decoder_precision(precision)
         return "float32"
 
     def describe(self) -> dict:

@@ -30,8 +30,7 @@ from torch import nn
 
 from lego_core.model.checkpoint import CheckpointError, LoadedModel, load_checkpoint
 from lego_core.problem import Problem
-from lego_core.samplers.base import DECODER_PRECISIONS as PRECISION_NAMES
-from lego_core.samplers.base import Sampler
+from lego_core.samplers.base import Sampler, check_decoder_precision
 from lego_core.samplers.thinning import thin_to
 
 
@@ -55,15 +54,15 @@ def map_fingerprint(domain) -> str:
     return h.hexdigest()[:16]
 
 
-#: Decoder precisions -> the (rtol, atol in output standard deviations) the self-check allows.
+#: Decoder precisions (samplers.base.DECODER_PRECISIONS) -> the (rtol, atol in output standard
+#: deviations) the self-check allows.
 #: float32 is the default and matches the model to rounding. bfloat16 (opt-in:
 #: ``LearnedSampler.set_decoder_precision``) runs the first and hidden layers in bfloat16 on
 #: oneDNN (AMX / AVX512-BF16 where the CPU has them: a 512 x 512 layer on 195 rows ~4x faster
 #: here), accumulating in float32; on the depot model a decoded state moves by <= 1e-3 in
 #: normalized coordinates (its draws spread 0.05-0.1), but the draws are no longer the float32 ones.
 #: Unavailable or out of tolerance: the float32 path (``_DecoderKernel.precision`` says which).
-DECODER_PRECISIONS = {"float32": (1e-5, 1e-6), "bfloat16": (0.05, 0.02)}
-assert tuple(DECODER_PRECISIONS) == PRECISION_NAMES, "samplers/base.py DECODER_PRECISIONS must name the same"
+DECODER_TOLERANCES = {"float32": (1e-5, 1e-6), "bfloat16": (0.05, 0.02)}
 
 
 class _DecoderKernel:
@@ -85,10 +84,8 @@ class _DecoderKernel:
 
     def __init__(self, decoder: nn.Sequential, latent_dim: int, x_mean: torch.Tensor, x_std: torch.Tensor,
                  use_onednn: bool = True, precision: str = "float32"):
-        if precision not in DECODER_PRECISIONS:
-            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
-        #: the oneDNN layers' dtype (bfloat16: opt-in, see DECODER_PRECISIONS); "float32" if it was refused
-        self.precision = precision
+        #: the oneDNN layers' dtype (bfloat16: opt-in, see DECODER_TOLERANCES); "float32" if it was refused
+        self.precision = check_decoder_precision(precision)
         self.decoder = decoder
         self.latent_dim = int(latent_dim)
         self.x_mean, self.x_std = x_mean, x_std
@@ -128,7 +125,7 @@ class _DecoderKernel:
             packed = (reorder(self.w_z.to(dt), 256), [(reorder(w.to(dt), 256), b.to(dt)) for w, b in self.hidden])
             g = torch.Generator().manual_seed(0)
             y = torch.randn(self.w_y.shape[1], generator=g)
-            rtol, atol = DECODER_PRECISIONS[self.precision]
+            rtol, atol = DECODER_TOLERANCES[self.precision]
             scale = self.x_std.abs().max()  # outputs are de-standardized: compare in standard deviations
             for rows in (1, 37, 300):  # the packed weights serve any batch size
                 z = torch.randn(rows, self.latent_dim, generator=g)
@@ -205,12 +202,11 @@ class LearnedSampler(Sampler):
         self._grid_lock = threading.Lock()
 
     def set_decoder_precision(self, precision: str) -> str:
-        """Run the decoder in ``precision`` (a key of DECODER_PRECISIONS); returns the precision in
+        """Run the decoder in ``precision`` (one of samplers.base.DECODER_PRECISIONS); returns the precision in
         use (float32 when the faster one is unavailable here or disagrees with the model). Asking
         again for the precision last asked for keeps the kernel (every ``Planner`` on this sampler
         asks once, with its config's)."""
-        if precision not in DECODER_PRECISIONS:
-            raise ValueError(f"decoder precision must be one of {list(DECODER_PRECISIONS)}, got {precision!r}")
+        check_decoder_precision(precision)
         with self._kernel_lock:
             if precision != self._precision_asked:
                 self._kernel = _DecoderKernel(self.loaded.model.decoder, self.loaded.config.latent_dim,
