@@ -11,6 +11,10 @@ feasible. Methods, each on the same queries:
 
 * ``grid8``: ``lego_core.search.grid_search`` (8-connected, no corner cuts): the grid optimum
   every cost is divided by, and the time yardstick (per-map cell graph built before timing);
+* ``astar8``: the plain 8-connected grid A* (``search.grid_search.astar_grid_path``: the compiled
+  early-exit A* of ``search.grid_astar``, octile heuristic, the same moves and corner rule as
+  ``grid8``, so the same optimal cost; nothing per map but the inflated grid): issue 11's time
+  yardstick ("median time within 2x of a plain 8-connected grid A*");
 * ``mcp8``: skimage MCP_Geometric, early exit, corner cuts allowed: a timing reference; its cost
   (cell centre to cell centre) is a lower bound, not a valid path;
 * ``halton``: the sampled roadmap (``roadmap="sampled"``: the node's configuration before the map
@@ -28,7 +32,7 @@ feasible. Methods, each on the same queries:
 2000 x 2000 warehouse at 0.05 m; robot radius 0.2 m as config/planner.yaml).
 
 Printed: a table per map and method (success within 2 s, median / p95 time, median / max cost
-ratio); written: bench_out/bench_maps.json (one record per query and the per-map build times).
+ratio, median time over astar8's); written: bench_out/bench_maps.json (one record per query and the per-map build times).
 """
 from __future__ import annotations
 
@@ -51,11 +55,11 @@ from lego_core.planner import Planner, PlannerConfig, path_cost  # noqa: E402
 from lego_core.samplers.classic import HaltonSampler  # noqa: E402
 from lego_core.graphs.map_roadmap import MapRoadmap  # noqa: E402
 from lego_core.samplers.skeleton import SkeletonSampler  # noqa: E402
-from lego_core.search.grid_search import cell_graph, grid_shortest_path, mcp_shortest_cost  # noqa: E402
+from lego_core.search.grid_search import astar_grid_path, cell_graph, grid_shortest_path, mcp_shortest_cost  # noqa: E402
 
 TIMEOUT = 2.0  # the node's default
 ROBOT_RADIUS = 0.3
-METHODS = ("grid8", "mcp8", "halton", "skeleton", "skeleton-base", "planner")
+METHODS = ("grid8", "astar8", "mcp8", "halton", "skeleton", "skeleton-base", "planner")
 
 
 def bench_maps(size: int, seed: int) -> list[mg.GeneratedMap]:
@@ -121,6 +125,9 @@ def run_method(method, ctx, start, goal):
     if method == "grid8":
         g = grid_shortest_path(d, start, goal)
         return g.success, time.perf_counter() - t0, g.cost
+    if method == "astar8":
+        g = astar_grid_path(d, start, goal)
+        return g.success, time.perf_counter() - t0, g.cost
     if method == "mcp8":
         c = mcp_shortest_cost(d, start, goal)  # cell centre to cell centre, corner cuts allowed
         return bool(np.isfinite(c)), time.perf_counter() - t0, c
@@ -139,6 +146,8 @@ def prepare(method, domain, ctx, builds):
     if method == "grid8":
         cell_graph(domain.grid.blocked)  # what grid_shortest_path caches: build it once, untimed
         grid_shortest_path(domain, *ctx["warm"])
+    elif method == "astar8":
+        astar_grid_path(domain, *ctx["warm"])
     elif method == "mcp8":
         mcp_shortest_cost(domain, *ctx["warm"])
     elif method == "halton":
@@ -195,6 +204,7 @@ def main(argv=None):
             print()
             results[method] = res
         ref = np.array([c for _, _, c in results["grid8"]])
+        astar_ms = np.median([r[1] for r in results["astar8"]]) * 1e3 if "astar8" in results else np.nan
         for method in args.methods:
             ok = np.array([r[0] for r in results[method]])
             t = np.array([r[1] for r in results[method]])
@@ -202,16 +212,17 @@ def main(argv=None):
             ratio = c[ok & np.isfinite(c)]
             rows.append((name, method, f"{ok.sum()}/{len(ok)}", np.median(t) * 1e3, np.percentile(t, 95) * 1e3,
                          np.median(ratio) if len(ratio) else np.nan, ratio.max() if len(ratio) else np.nan,
-                         builds[method]))
+                         builds[method], np.median(t) * 1e3 / astar_ms))
         builds_all[name] = builds
-    print(f"\n{'map':22s} {'method':14s} {'ok<=2s':>7s} {'med ms':>8s} {'p95 ms':>8s} {'cost med':>8s} {'cost max':>8s} {'build s':>7s}")
+    print(f"\n{'map':22s} {'method':14s} {'ok<=2s':>7s} {'med ms':>8s} {'p95 ms':>8s} {'cost med':>8s} {'cost max':>8s} {'build s':>7s} {'/astar8':>7s}")
     for r in rows:
-        print(f"{r[0]:22s} {r[1]:14s} {r[2]:>7s} {r[3]:8.1f} {r[4]:8.1f} {r[5]:8.3f} {r[6]:8.3f} {r[7]:7.2f}")
+        print(f"{r[0]:22s} {r[1]:14s} {r[2]:>7s} {r[3]:8.1f} {r[4]:8.1f} {r[5]:8.3f} {r[6]:8.3f} {r[7]:7.2f} {r[8]:7.2f}")
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps({"config": {k: (str(v) if isinstance(v, Path) else v) for k, v in vars(args).items()},
                                     "timeout_s": TIMEOUT, "robot_radius": ROBOT_RADIUS, "builds_s": builds_all,
                                     "table": [dict(zip(("map", "method", "success", "median_ms", "p95_ms",
-                                                        "cost_ratio_median", "cost_ratio_max", "build_s"), r))
+                                                        "cost_ratio_median", "cost_ratio_max", "build_s",
+                                                        "median_time_over_astar8"), r))
                                               for r in rows], "queries": records}, indent=1, default=float))
     print(f"wrote {args.out}")
 

@@ -17,7 +17,9 @@
     Dijkstra of ``search.grid_search``, scipy's C code, cell graph built before timing: the plain
     grid search baseline; whole-component search, no A* early exit), ``grid16`` (the optimum
     itself, its time: what exactness costs), ``grid8-early-exit`` (the plain grid search a user
-    would write, stopping at the goal: ``GRID_EARLY_EXIT``; not A*, which scipy and skimage lack) and
+    would write with scipy / skimage, stopping at the goal: ``GRID_EARLY_EXIT``; not A*, which
+    scipy and skimage lack), ``grid8-astar`` (``GRID_ASTAR``: the plain 8-connected grid A*, our
+    compiled one, the honest yardstick of a 2D map; the same optimal cell path as ``grid8``) and
     ``map-roadmap`` (the planner's default roadmap, ``graphs.map_roadmap``, built before timing;
     the build time is in the panel).
     A learned sampler uses the first model of ``models_dir/<name>_*.pt`` (or ``--model``) that
@@ -45,7 +47,7 @@ from lego_core.bench.stats import mean_or_none, median_or_none, wilson_interval
 from lego_core.samplers.registry import build_sampler, is_learned, sampler_share
 
 #: Peers of the maps family that are not OMPL planners.
-MAP_BASELINES = ("grid8", "grid16", "grid8-early-exit", "map-roadmap")
+MAP_BASELINES = ("grid8", "grid16", "grid8-early-exit", "grid8-astar", "map-roadmap")
 #: The plain grid search row (issue 13 item 4's "grid A*"): ``search.grid_search.corridor_grid_path``,
 #: with ``early_exit_grid_path`` where that finds none. Not A*: skimage's MCP_Geometric is Dijkstra
 #: that stops when it settles the goal's cell (no heuristic; scipy and skimage have no grid A*).
@@ -55,6 +57,12 @@ GRID_EARLY_EXIT_NOTE = ("8-connected early-exit grid search: skimage MCP_Geometr
                         "corridor (8-connected, no corner cuts); where the corridor holds no path, 4-connected "
                         "MCP on the whole grid. Cell path, not shortcut; nothing per map built before timing "
                         "but the 4-connected MCP object")
+#: The plain 8-connected grid A* (issue 11's yardstick): ``search.grid_search.astar_grid_path``, the
+#: compiled early-exit A* of ``search.grid_astar`` (octile heuristic, no corner cuts: grid8's optimum).
+#: Without numba the row's status is "unavailable" (the reason says why) and it carries no numbers.
+GRID_ASTAR = "grid8-astar"
+GRID_ASTAR_NOTE = ("8-connected grid A* (search.grid_astar, numba; octile heuristic, early exit, no corner cuts): "
+                   "grid8's optimal cell path, straight runs merged, not shortcut; nothing per map built before timing")
 
 
 def row_names(cfg: BenchConfig, anytime_only: bool) -> list[str]:
@@ -194,6 +202,7 @@ def map_baseline_rows(cfg: BenchConfig, tm, queries) -> tuple[list[dict], dict]:
         rows.append(summarize(f"grid{conn}", "peer", None, outcomes,
                               note="the optimum" if conn == OPTIMUM_CONNECTIVITY else "scipy Dijkstra"))
     rows.append(early_exit_grid_row(d, queries, builds))
+    rows.append(astar_grid_row(d, queries))
     t0 = time.perf_counter()
     MapRoadmap.of(d)
     builds["map_roadmap_s"] = time.perf_counter() - t0
@@ -226,6 +235,26 @@ def early_exit_grid_row(domain, queries, builds: dict | None = None) -> dict:
         outcomes.append((ok, elapsed, g.cost / q.optimum if ok else None))
     return summarize(GRID_EARLY_EXIT, "peer", None, outcomes, note=GRID_EARLY_EXIT_NOTE,
                      corridor_fallbacks=fallbacks)
+
+
+def astar_grid_row(domain, queries) -> dict:
+    """The ``GRID_ASTAR`` row: each query timed alone (the kernel is compiled at import; one untimed
+    call first all the same); a path the domain's exact edge test rejects counts as a failure."""
+    from lego_core.search import grid_astar
+    from lego_core.search.grid_search import astar_grid_path
+
+    if not grid_astar.AVAILABLE:
+        return no_model_row(GRID_ASTAR, None, "numba is not installed (the grid A* is compiled)") | {
+            "kind": "peer", "status": "unavailable"}
+    astar_grid_path(domain, queries[0].start, queries[0].goal)
+    outcomes = []
+    for q in queries:
+        t = time.perf_counter()
+        g = astar_grid_path(domain, q.start, q.goal)
+        elapsed = time.perf_counter() - t
+        ok = g.success and bool(domain.edges_valid(g.path[:-1], g.path[1:]).all())
+        outcomes.append((ok, elapsed, g.cost / q.optimum if ok else None))
+    return summarize(GRID_ASTAR, "peer", None, outcomes, note=GRID_ASTAR_NOTE)
 
 
 def map_peer_rows(cfg: BenchConfig, tm, queries, workers: int, progress: bool) -> list[dict]:

@@ -93,7 +93,8 @@ def test_maps_run_writes_schema_table_and_plot_and_reports_no_model(tmp_path, ca
     assert panel["name"] == "maze@900001" and panel["num_problems"] == 3 and panel["build_s"]["map_roadmap_s"] > 0
     methods = [(x["method"], x["num_samples"]) for x in panel["rows"]]
     assert methods == [("halton+anytime", 60), ("halton+anytime", 120), ("lego+anytime", 60), ("lego+anytime", 120),
-                       ("grid8", None), ("grid16", None), ("grid8-early-exit", None), ("map-roadmap", None)]
+                       ("grid8", None), ("grid16", None), ("grid8-early-exit", None), ("grid8-astar", None),
+                       ("map-roadmap", None)]
     for x in panel["rows"]:
         assert set(ROW_KEYS) <= set(x)
     # the plain grid search row: timed per query, a valid path, cost over the optimum like the others
@@ -103,6 +104,11 @@ def test_maps_run_writes_schema_table_and_plot_and_reports_no_model(tmp_path, ca
     assert early["plan_time_s_median"] > 0 and "no A* heuristic" in early["note"] and early["corridor_fallbacks"] >= 0
     assert panel["build_s"]["grid_early_exit_mcp_s"] > 0
     assert "grid8-early-exit" in panel["analysis"]["time_to_near_optimal"]  # the dominance report sees it
+    # the plain grid A*: grid8's optimum (16-connected optimum <= its cost), every query, a valid path
+    astar, grid8 = (next(x for x in panel["rows"] if x["method"] == m) for m in ("grid8-astar", "grid8"))
+    assert astar["status"] == "ok" and astar["success_rate"] == 1.0 and "A*" in astar["note"]
+    assert astar["normalized_cost_mean"] == pytest.approx(grid8["normalized_cost_mean"], rel=1e-9)
+    assert "grid8-astar" in panel["analysis"]["time_to_near_optimal"]
     lego = [x for x in panel["rows"] if x["method"] == "lego+anytime"]
     assert all(x["status"] == "no model" and x["success_rate"] is None and "lego_" in x["reason"] for x in lego)
     grid16 = next(x for x in panel["rows"] if x["method"] == "grid16")
