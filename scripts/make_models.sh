@@ -90,6 +90,11 @@ if [ "$what" = all ] || [ "$what" = maps ]; then
   $BIN/lego-dataset --domain genmap --worlds 252 --problems 4 --problems-per-task 4 --scheme lego \
     --workers "$WORKERS" --seed 0 --out data/lego_genmap.npz
   $BIN/lego-train --dataset data/lego_genmap.npz --out models/lego_maps.pt --seed 0 --threads 1 --epochs 25 --patience 5
+  # The shortest-path ablation on the same 252 maps and queries (the maps benchmark's sp rows): SP
+  # targets need no diverse path set, so the data take ~1 min on one core.
+  $BIN/lego-dataset --domain genmap --worlds 252 --problems 4 --problems-per-task 4 --scheme sp \
+    --workers "$WORKERS" --seed 0 --out data/sp_genmap.npz
+  $BIN/lego-train --dataset data/sp_genmap.npz --out models/sp_maps.pt --seed 0 --threads 1 --epochs 25 --patience 5
 fi
 
 if [ "$what" = all ] || [ "$what" = snake5 ]; then
