@@ -131,7 +131,7 @@ def test_cold_query_answers_before_the_map_roadmap_build_starts(monkeypatch, col
     (s, g), = _queries(d, 1, seed=4)
     first = planner.plan(s, g)
     assert first.success and first.stats.get("roadmap", "sampled") == first_answer and order == [first_answer, "build"]
-    assert MapRoadmap.join_builds(30.0) and MapRoadmap.ready(d) is not None
+    assert MapRoadmap.wait(d, 30.0) is not None  # this map's build (not any other test's)
     second = planner.plan(s, g)
     assert second.success and second.stats["roadmap"] == "map" and order == [first_answer, "build"]
 

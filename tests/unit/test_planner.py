@@ -190,7 +190,11 @@ def test_large_4000_by_4000_map():
     data[:, 1990:2010] = 100
     data[1900:2100, 1990:2010] = 0
     d = OccupancyGridDomain(data, 0.05, robot_radius=0.2)
-    res = Planner(d, None, PlannerConfig(num_samples=500)).plan([10.0, 20.0], [190.0, 180.0])
+    # the sampled roadmap, which answers a query on a map this large (16M cells: no cold grid search)
+    # while the map roadmap is built: with roadmap "map" the query would start that build in the
+    # background, ~110 s of a core on this map, which outlived the test and slowed (and once
+    # failed, on a 30 s join) the tests after it
+    res = Planner(d, None, PlannerConfig(num_samples=500, roadmap="sampled")).plan([10.0, 20.0], [190.0, 180.0])
     assert res.success, res.error_msg
     assert d.edges_valid(res.path[:-1], res.path[1:]).all()
 
