@@ -41,6 +41,13 @@
     # float32 where the CPU has no bfloat16; draws within 1e-3 of float32's) or float32 (the
     # model's own draws). The map model has no decoder.
     decoder_precision: bfloat16
+    # Fine-tune the map model on the current map when idle (issue 13): after learn_online_delay s on
+    # one map, a nice-19 child process runs lego-train --maps on it with learn_online_problems
+    # problems, then that map's plans sample with the new model (PlanStats sampler "lego(online)").
+    # Plan requests never wait for it. Off by default.
+    learn_online: false
+    learn_online_problems: 60
+    learn_online_delay: 10.0
     # The world: obstacles (occupancy >= occupied_threshold, unknown unless allow_unknown) are
     # inflated by robot_radius once per map.
     robot_radius: 0.2

@@ -51,6 +51,7 @@ from lego_planner_ros.convert import (duration_msg, map_from_msg, normalize_fram
                                       roadmap_markers, stats_to_msg)
 from lego_planner_ros.latest_worker import LatestWorker
 from lego_planner_ros.lifecycle import ServingLifecycle, autostart
+from lego_planner_ros.online_learning import OnlineLearner, is_map_model_sampler
 from lego_planner_ros.params import SPEC_BY_NAME, Settings, check_limits, check_parameter_change, declare_parameters
 from lego_planner_ros.qos import LATCHED, service_qos
 from lego_planner_ros.path_validity import check_path
@@ -58,7 +59,7 @@ from lego_planner_ros.reply_retry import retry_all_replies
 from lego_planner_ros.runner import run
 from lego_planner_ros.tf_listener import make_tf_source, pose_in_frame, robot_pose_or_none
 from lego_planner_ros.world import (World, WorldCache, WorldState, build_world, map_roadmap_reporter,
-                                    set_torch_threads, with_planner)
+                                    planner_with_sampler, set_torch_threads, with_planner)
 
 NODE_NAME = "lego_planner"
 #: Seconds between two publications of service results on plan / roadmap (the latest one wins).
@@ -86,6 +87,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         self._active, self._action, self._tf = False, None, None
         self._configured: list = []  # what configure created: (destroy function, entity)
         self._workers: list[LatestWorker] = []
+        self._learner: OnlineLearner | None = None  # learn_online (online_learning.py), made by configure
         self._settings = declare_parameters(self)
         set_torch_threads(self._settings.torch_threads)
         self.add_on_set_parameters_callback(lambda params: check_parameter_change(params, self.get_logger()))
@@ -124,6 +126,8 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         # at most VIZ_INTERVAL between publications: markers of big roadmaps cost tens of ms of GIL
         self._viz_worker = LatestWorker("plan_publisher", self._publish_visuals, logger, min_interval=VIZ_INTERVAL)
         self._workers = [self._map_worker, self._goal_worker, self._viz_worker]
+        self._learner = OnlineLearner(logger, self._swap_online_model)
+        keep((self.destroy_timer, self.create_timer(1.0, self._learner.poll, callback_group=MutuallyExclusiveCallbackGroup())))
         for srv_type, name, handler in ((PlanPath, "plan_path", self._srv_plan_path),
                                         (GetPlan, "get_plan", self._srv_get_plan),
                                         (IsPathValid, "is_path_valid", self._srv_is_path_valid)):
@@ -146,6 +150,9 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
             destroy(entity)
         self._configured, self._action, self._tf = [], None, None
         self.stop_workers()
+        if self._learner is not None:
+            self._learner.stop()
+            self._learner = None
         self._state = WorldState()
         self._worlds.clear()
 
@@ -168,6 +175,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
                 what = ", ".join(f"{n}={getattr(new, n)!r}" for n in sorted(changed))
                 if world is None or not effects & {"world", "sampler", "planner"}:
                     self.get_logger().info(f"parameters set: {what}")
+                    self._online_map_current()
                     return
                 t0 = time.perf_counter()
                 if effects & {"world", "sampler"}:
@@ -178,6 +186,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
                     self._state.install(with_planner(world, new, map_roadmap_reporter(self.get_logger(), world.map.seq)))
                     redo = "planner rebuilt"
                 self.get_logger().info(f"parameters set: {what}; {redo} in {time.perf_counter() - t0:.2f} s")
+                self._online_map_current()
         except Exception:  # noqa: BLE001
             self.get_logger().error(f"applying parameters {values} failed; the previous world stays in use:\n"
                                     f"{traceback.format_exc()}")
@@ -211,6 +220,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
                     world = self._built(snap, self._settings)
                     self._worlds.add(world)
                 self._state.install(world)
+                self._online_map_current()
             self.get_logger().info(
                 f"map #{seq} accepted: {snap.describe()}; inflated by {world.settings.robot_radius} m, "
                 f"sampler {world.sampler_label}{'; the same cells as a recent map: its world reused' if reused else ''}"
@@ -223,6 +233,27 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
                                     f"{traceback.format_exc()}")
         finally:
             self._state.done(seq)
+
+    # -- learn_online (online_learning.py) -------------------------------------------------------------
+    def _online_map_current(self) -> None:
+        """Tell the online learner which world is current (after a map or a parameter change)."""
+        world = self._state.world
+        s = self._settings
+        if self._learner is not None and world is not None:
+            # a fine-tuned model belongs to the map's cells, the inflation and the model it started from
+            key = (WorldCache.key(world.map), s.model_path, s.robot_radius, s.occupied_threshold, s.allow_unknown)
+            self._learner.map_current(world, key, s)
+
+    def _swap_online_model(self, domain, sampler, label: str) -> bool:
+        """Install the current world with ``sampler`` if it is still on ``domain`` with the map model."""
+        with self._build_lock:
+            world = self._state.world
+            if world is None or world.domain is not domain or not is_map_model_sampler(world.planner.sampler):
+                return False
+            new = planner_with_sampler(world, sampler, label, map_roadmap_reporter(self.get_logger(), world.map.seq))
+            self._state.install(new)
+            self._worlds.add(new)
+            return True
 
     # -- callbacks: poses ------------------------------------------------------------------------
     def _on_start_pose(self, msg, topic: str = "start_pose") -> None:
@@ -347,6 +378,8 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         for worker in self._workers:
             worker.stop()
         self._workers = []
+        if self._learner is not None:  # its child process must not outlive the node
+            self._learner.stop()
 
 
 def main(args=None) -> int:

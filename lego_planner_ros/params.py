@@ -101,6 +101,15 @@ SPECS: tuple[ParamSpec, ...] = (
               "cells whose map roadmap is not built yet (the first one after a new map) is answered by a grid "
               "search on the inflated map, shortcut (PlanStats sampler 'grid_search'), if the request's timeout "
               "covers 1.4 us per cell; otherwise by the sampled roadmap. 0: never.", "planner", 0, 2**31 - 1, 1),
+    ParamSpec("learn_online", False, "Fine-tune the map model on the current map when idle: after "
+              "learn_online_delay s on one map, a nice-19 child process runs lego-train --maps on it (dense planning on "
+              "random queries, LEGO extraction, fine-tuning from model_path's model), then the node swaps the new "
+              "model in for that map (PlanStats sampler 'lego(online)'). Plan requests are never blocked. Only with "
+              "the map model (not a CVAE, not a Halton fallback).", "query"),
+    ParamSpec("learn_online_problems", 60, "learn_online: planning problems generated on the map (more: a "
+              "better model, a longer job; 60 take ~1-3 min of one core on a 600 x 300 map).", "query", 5, 10_000, 1),
+    ParamSpec("learn_online_delay", 10.0, "learn_online: seconds a map must stay the current one before its "
+              "fine-tuning starts.", "query", 0.0, 86_400.0),
     ParamSpec("robot_radius", 0.2, "Metres; obstacles are inflated by it once per map.", "world", 0.0, 50.0),
     ParamSpec("occupied_threshold", 65, "Cells with occupancy >= this (0..100) are obstacles.", "world", 0, 100, 1),
     ParamSpec("allow_unknown", False, "Treat unknown (-1) cells as free.", "world"),

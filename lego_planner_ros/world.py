@@ -72,6 +72,14 @@ def with_planner(world: World, s: Settings, on_map_roadmap=None) -> World:
     return World(world.map, world.domain, planner, world.sampler_label, world.sampler_note, s)
 
 
+def planner_with_sampler(world: World, sampler, label: str, on_map_roadmap=None) -> World:
+    """The same map, domain and settings with another sampler (learn_online's fine-tuned model) and
+    a planner for it (the domain's caches - Halton graph, edge statuses, map roadmap - are kept)."""
+    planner = Planner(world.domain, sampler, planner_config(world.settings))
+    planner.warm_up(num_samples=world.settings.num_samples, on_map_roadmap=on_map_roadmap)
+    return replace(world, planner=planner, sampler_label=label, sampler_note=None)
+
+
 class WorldCache:
     """The worlds of the last few distinct maps, by content: a map whose cells, resolution, origin
     and frame equal a recent one's (map_server re-publishing, a robot switching between known

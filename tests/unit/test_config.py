@@ -39,7 +39,8 @@ NODE_ONLY = {"tolerance": "metres on a robot's map; PlannerConfig's 0 keeps goal
              "robot_radius": "the map's inflation", "occupied_threshold": "the map's reading",
              "allow_unknown": "the map's reading", "path_resolution": "the published path",
              "publish_roadmap": "markers", "reply_retry_timeout": "ROS services", "frame_id": "ROS frames",
-             "torch_threads": "the process's torch threads"}
+             "torch_threads": "the process's torch threads", "learn_online": "the node's own fine-tuning",
+             "learn_online_problems": "the node's own fine-tuning", "learn_online_delay": "the node's own fine-tuning"}
 
 
 def node_parameters() -> dict:
