@@ -4,16 +4,18 @@ Uniform roadmaps (Halton, and the learned nodes beside them) miss the corridors 
 doors of room grids; ``MapRoadmap`` is the per-map answer (``graphs.skeleton.MapSkeleton``'s nodes
 and edges, every edge checked once when the map is built). A query joins start and goal to their
 ``k`` nearest visible nodes (8k once if none is visible; the direct segment and both joins in one
-batched check) and runs one Dijkstra from the start with an early exit (scipy's Dijkstra has no
-target: a distance limit of 1.5x the straight-line distance; when the best goal total lies beyond
-it, a second run with that total as the limit, which is exact; tripled while no goal node is
-reached), on a pooled copy of the graph whose start row is rewritten per query. The path is then
-pruned (``prune_path``). The skeleton's nodes are sparser far from obstacles
+batched check) and runs one search between the virtual start and goal on the roadmap's CSR
+arrays: a compiled A* with the Euclidean heuristic and an exit when the goal is reached
+(``search.roadmap_astar``; no graph copied). Without numba, scipy's Dijkstra (no target: a
+distance limit of 1.5x the straight-line distance; when the best goal total lies beyond it, a
+second run with that total as the limit, which is exact; tripled while no goal node is reached),
+on a pooled copy of the graph whose start row is rewritten per query; both give the same optimum.
+The path is then pruned (``prune_path``). The skeleton's nodes are sparser far from obstacles
 (``SkeletonConfig.coarse_levels``, ``MapRoadmap.SKELETON``). Built once per domain object
 (``MapRoadmap.of``), optionally in the background (``MapRoadmap.start_building``), so that a map's
 ingest does not wait for it.
-Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows) and "Node
-performance (session 5)".
+Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows), "Node
+performance (session 5)" and "Session 7: warm map-roadmap query".
 """
 from __future__ import annotations
 
@@ -29,6 +31,7 @@ from scipy.spatial import cKDTree
 
 from lego_core.graphs.csr import path_from_predecessors
 from lego_core.graphs.skeleton import MapSkeleton, SkeletonConfig
+from lego_core.search import roadmap_astar
 
 _instances: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
@@ -74,6 +77,9 @@ class MapRoadmap:
         self.vertices = rm.vertices
         self.num_edges = rm.num_edges
         self.graph = rm.csgraph()
+        # the A*'s inputs, contiguous and writable once (one compiled signature for every query)
+        self._xy = np.array(rm.vertices, dtype=np.float64, order="C")
+        self._csr = tuple(np.ascontiguousarray(a) for a in (self.graph.indptr, self.graph.indices, self.graph.data))
         self.tree = cKDTree(rm.vertices) if len(rm.vertices) else None
         self._pool: queue.SimpleQueue = queue.SimpleQueue()  # query graphs (``_query_graph``)
         self.build_time_s = time.perf_counter() - t0
@@ -209,6 +215,27 @@ class MapRoadmap:
             return np.stack([start, goal])
         if len(ns) == 0 or len(ng) == 0:
             return None
+        idx = self._search(start, goal, ns, ds, ng, dg)
+        if idx is None:
+            return None
+        return prune_path(self.domain, np.vstack([start[None], self.vertices[idx], goal[None]]))
+
+    def _search(self, start, goal, ns, ds, ng, dg, method: str | None = None) -> np.ndarray | None:
+        """The roadmap nodes of a least-cost path from the virtual start (joined to nodes ``ns`` at
+        lengths ``ds``) to the virtual goal (joined from ``ng`` at ``dg``), first to last, or None
+        when no goal node is reachable. ``method``: "astar" (``search.roadmap_astar``, the default
+        when numba is installed) or "dijkstra" (scipy's, the fallback and the yardstick)."""
+        method = method or ("astar" if roadmap_astar.AVAILABLE else "dijkstra")
+        if method == "astar":
+            indptr, indices, data = self._csr
+            nodes, _, _ = roadmap_astar.astar_csr(indptr, indices, data, self._xy, ns, ds, ng, dg, goal)
+            return nodes
+        if method != "dijkstra":
+            raise ValueError(f"search method must be 'astar' or 'dijkstra', got {method!r}")
+        return self._dijkstra_search(start, goal, ns, ds, ng, dg)
+
+    def _dijkstra_search(self, start, goal, ns, ds, ng, dg) -> np.ndarray | None:
+        """``_search`` by scipy's Dijkstra from the virtual start (row n of a pooled query graph)."""
         n, nnz = len(self.vertices), self.graph.nnz
         graph = self._query_graph()
         try:
@@ -234,5 +261,4 @@ class MapRoadmap:
             self._pool.put(graph)
         if not np.isfinite(total[best]):
             return None
-        idx = path_from_predecessors(pred, n, int(ng[best]))
-        return prune_path(self.domain, np.vstack([start[None], self.vertices[idx[1:]], goal[None]]))
+        return path_from_predecessors(pred, n, int(ng[best]))[1:]

@@ -11,7 +11,6 @@ from scipy.sparse.csgraph import dijkstra
 
 from lego_core.domains import map_generators as mg
 from lego_core.domains.occupancy import OccupancyGridDomain
-from lego_core.graphs.csr import path_from_predecessors
 from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
 from lego_core.graphs.skeleton import OPEN, MapSkeleton, SkeletonConfig
 from lego_core.planner import Planner, PlannerConfig, path_cost
@@ -40,19 +39,20 @@ def _queries(domain, count, seed):
     return out
 
 
-def _reference_path(mr: MapRoadmap, start, goal):
-    """The query as the simplest correct code does it: a fresh graph with a start row, a Dijkstra
-    over the whole graph, the best joined goal node, pruning."""
-    direct, (ns, ds), (ng, dg) = mr._joins(start, goal)
-    if direct:
-        return np.stack([start, goal])
+def _reference_cost(mr: MapRoadmap, start, goal, joins):
+    """The roadmap optimum as the simplest correct code finds it: a fresh graph with a start row, a
+    Dijkstra over the whole graph, the best joined goal node."""
+    _, (ns, ds), (ng, dg) = joins
     n, g = len(mr.vertices), mr.graph
     graph = sparse.csr_matrix((np.concatenate([g.data, ds]), np.concatenate([g.indices, ns]),
                                np.append(g.indptr, g.nnz + len(ns))), shape=(n + 1, n + 1))
-    dist, pred = dijkstra(graph, indices=n, return_predecessors=True)
-    best = int(np.argmin(dist[ng] + dg))
-    idx = path_from_predecessors(pred, n, int(ng[best]))
-    return prune_path(mr.domain, np.vstack([start[None], mr.vertices[idx[1:]], goal[None]]))
+    dist = dijkstra(graph, indices=n)
+    return float(np.min(dist[ng] + dg))
+
+
+def _through(mr: MapRoadmap, start, goal, nodes) -> float:
+    """The length of start -> the roadmap nodes -> goal."""
+    return path_cost(mr.domain, np.vstack([start[None], mr.vertices[nodes], goal[None]]))
 
 
 def test_coarse_levels_thin_open_space_only():
@@ -80,13 +80,25 @@ def test_map_roadmap_paths_are_valid_and_near_the_grid_optimum():
         assert path_cost(d, path) <= 1.05 * grid_shortest_path(d, s, g).cost
 
 
-def test_query_equals_a_full_dijkstra_and_the_pool_keeps_no_state():
+def test_query_finds_a_full_dijkstras_optimum_and_the_pool_keeps_no_state():
     d = mg.maze(96, corridor=3, wall=1, seed=2, resolution=0.1).domain(robot_radius=0.1)
     mr = MapRoadmap(d)
     queries = _queries(d, 10, seed=3)
     first = [mr.shortest_path(s, g) for s, g in queries]
+    searched = 0
     for (s, g), path in zip(queries, first):
-        assert np.allclose(path, _reference_path(mr, s, g))
+        joins = mr._joins(s, g)
+        assert np.allclose(path[0], s) and np.allclose(path[-1], g)
+        assert d.edges_valid(path[:-1], path[1:]).all()
+        if joins[0]:
+            assert len(path) == 2
+            continue
+        searched += 1
+        best = _reference_cost(mr, s, g, joins)
+        for method in ("astar", "dijkstra"):  # the compiled A* and the scipy fallback
+            assert _through(mr, s, g, mr._search(s, g, *joins[1], *joins[2], method=method)) == pytest.approx(best, rel=1e-9)
+        assert path_cost(d, path) <= best + 1e-9  # pruning only shortens
+    assert searched >= 5
     # again, in reverse order, and from 4 threads at once: the same paths
     assert all(np.array_equal(a, mr.shortest_path(s, g)) for (s, g), a in reversed(list(zip(queries, first))))
     out = {}

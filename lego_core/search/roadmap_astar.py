@@ -1,0 +1,195 @@
+"""A compiled (numba) A* on a roadmap's CSR arrays, between virtual start and goal nodes.
+
+``astar_csr(indptr, indices, data, xy, start_nodes, start_costs, goal_nodes, goal_costs, goal)``:
+the least-cost path from a virtual start, joined to ``start_nodes`` at ``start_costs``, to a
+virtual goal at point ``goal``, joined from ``goal_nodes`` at ``goal_costs``, through the graph of
+the CSR arrays (``data[k]`` the length of arc k). The heuristic is the Euclidean distance from a
+node's point (``xy``) to ``goal``: admissible and consistent when every arc, and every goal join,
+is at least as long as the straight line between its ends (the map roadmap's arcs and joins are
+exactly those lengths). The search stops as soon as the least f on the heap is no less than the
+best start-goal total found (the virtual goal "popped"), so it is exact: the same optimum as a
+Dijkstra over the whole graph (tests/unit/test_roadmap_astar.py). A node whose g improves after it
+was expanded (float rounding can make the heuristic inconsistent by an ulp) is expanded again,
+which keeps it exact then too. Nothing of the graph is copied or changed: a query allocates its
+own g / parent arrays (O(nodes)) and a heap with room for every arc (O(arcs) of address space, of
+which it touches what it uses; a heap that grew by reallocation inside the loop made numba's code
+3x slower, and a search that needs more room, which only re-expansions can make it, is run again
+with twice the room).
+
+Why compiled code of our own: scipy's Dijkstra has no target and no heuristic (the map roadmap
+bounded it by a distance limit, 1.5x the straight line, and still settled every node in that
+ellipse: ~12 ms a query on the 2000 x 2000 warehouse's 32k-node roadmap), and
+``scipy.sparse.csgraph`` has no A*; networkx's A* is pure Python on dict graphs (tens of ms).
+Measured: docs/measurements.md, "Session 7: warm map-roadmap query".
+
+Compiled with ``cache=True`` and loaded at import (see ``lego_core.search.grid_astar``);
+``AVAILABLE`` is False without numba, and callers use their scipy Dijkstra instead.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+try:
+    import numba
+except ImportError:  # pragma: no cover - depends on the installation
+    numba = None
+
+#: False when numba does not import; callers then use scipy's Dijkstra.
+AVAILABLE = numba is not None
+
+
+def _njit(fn):
+    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
+
+
+@_njit
+def _sift_up(hf, hg, hn, i, f, g, v):  # pragma: no cover - compiled
+    """Put (f, g, v) at heap slot ``i`` (the new last one) and sift it up (least f at the root)."""
+    while i > 0:
+        p = (i - 1) // 2
+        if f < hf[p]:
+            hf[i] = hf[p]
+            hg[i] = hg[p]
+            hn[i] = hn[p]
+            i = p
+        else:
+            break
+    hf[i] = f
+    hg[i] = g
+    hn[i] = v
+
+
+@_njit
+def _drop_root(hf, hg, hn, size):  # pragma: no cover - compiled
+    """Remove the root of the heap of ``size`` entries (the last entry sifts down); the new size."""
+    size -= 1
+    if size > 0:
+        lf = hf[size]
+        lg = hg[size]
+        ln = hn[size]
+        i = 0
+        while True:
+            c = 2 * i + 1
+            if c >= size:
+                break
+            if c + 1 < size and hf[c + 1] < hf[c]:
+                c += 1
+            if hf[c] < lf:
+                hf[i] = hf[c]
+                hg[i] = hg[c]
+                hn[i] = hn[c]
+                i = c
+            else:
+                break
+        hf[i] = lf
+        hg[i] = lg
+        hn[i] = ln
+    return size
+
+
+@_njit
+def _astar_csr(indptr, indices, data, xy, start_nodes, start_costs, goal_nodes, goal_costs,
+               gx, gy, cap):  # pragma: no cover - compiled
+    """(path nodes, cost, nodes expanded); expanded -1 when the heap's ``cap`` entries were too few."""
+    n = indptr.shape[0] - 1
+    g = np.full(n, np.inf)
+    parent = np.full(n, -2, dtype=np.int64)  # -1: joined to the virtual start
+    to_goal = np.full(n, np.inf)
+    for j in range(goal_nodes.shape[0]):
+        v = goal_nodes[j]
+        to_goal[v] = min(to_goal[v], goal_costs[j])
+    hf = np.empty(cap)  # f = g + h, the key
+    hg = np.empty(cap)  # g when pushed: an entry is stale once g[v] is smaller
+    hn = np.empty(cap, dtype=np.int64)
+    size = 0
+    best = np.inf  # the least start-goal total found so far, through best_node
+    best_node = -1
+    expanded = 0
+    u = -1  # the virtual start first: its arcs are the start joins
+    gu = 0.0
+    while True:
+        if u < 0:
+            lo, hi = 0, start_nodes.shape[0]
+        else:
+            lo, hi = indptr[u], indptr[u + 1]
+        for k in range(lo, hi):
+            if u < 0:
+                v = start_nodes[k]
+                nv = start_costs[k]
+            else:
+                v = indices[k]
+                nv = gu + data[k]
+            if nv < g[v]:
+                g[v] = nv
+                parent[v] = u
+                if nv + to_goal[v] < best:
+                    best = nv + to_goal[v]
+                    best_node = v
+                dx = xy[v, 0] - gx
+                dy = xy[v, 1] - gy
+                fv = nv + np.sqrt(dx * dx + dy * dy)
+                if fv >= best:
+                    continue  # no path through v is shorter than the best one
+                if size == cap:
+                    return np.zeros(0, dtype=np.int64), np.inf, -1
+                _sift_up(hf, hg, hn, size, fv, nv, v)
+                size += 1
+        u = -1
+        while size > 0:  # the next node to expand: the least f on the heap that is not stale
+            if hf[0] >= best:  # the virtual goal's turn: no path left on the heap is shorter
+                size = 0
+                break
+            cand, gc = hn[0], hg[0]
+            size = _drop_root(hf, hg, hn, size)
+            if gc <= g[cand]:
+                u, gu = cand, gc
+                break
+        if u < 0:
+            break
+        expanded += 1
+    if best_node < 0:
+        return np.zeros(0, dtype=np.int64), np.inf, expanded
+    count = 1
+    v = best_node
+    while parent[v] >= 0:
+        v = parent[v]
+        count += 1
+    out = np.empty(count, dtype=np.int64)
+    v = best_node
+    for i in range(count - 1, -1, -1):
+        out[i] = v
+        v = parent[v]
+    return out, best, expanded
+
+
+def astar_csr(indptr: np.ndarray, indices: np.ndarray, data: np.ndarray, xy: np.ndarray,
+              start_nodes: np.ndarray, start_costs: np.ndarray, goal_nodes: np.ndarray,
+              goal_costs: np.ndarray, goal, heap_room: int | None = None) -> tuple[np.ndarray | None, float, int]:
+    """(graph nodes of a least-cost path, first one joined to the start and last one to the goal;
+    its cost with both joins; nodes expanded), or (None, inf, expanded) when no goal node is
+    reachable. ``indptr`` / ``indices`` / ``data``: a CSR graph (int32 or int64 indices, float64
+    lengths); ``xy``: (n, 2) float64 node points. The arrays are passed as they are (the kernel
+    reads them): make them contiguous once, not per query. ``heap_room``: the heap's first size
+    (default: arcs + start joins, what a search without re-expansions can push)."""
+    sn, sc = np.asarray(start_nodes, dtype=np.int64), np.asarray(start_costs, dtype=np.float64)
+    gn, gc = np.asarray(goal_nodes, dtype=np.int64), np.asarray(goal_costs, dtype=np.float64)
+    room = int(heap_room) if heap_room else len(data) + len(sn) + 1
+    while True:
+        nodes, cost, expanded = _astar_csr(indptr, indices, data, xy, sn, sc, gn, gc,
+                                           float(goal[0]), float(goal[1]), max(room, 1))
+        if expanded >= 0:
+            return (nodes if len(nodes) else None), float(cost), int(expanded)
+        room *= 2
+
+
+def _warm() -> None:
+    """Compile, or load from numba's cache, the kernel now (at import), not in a query: for int32
+    and int64 CSR indices (scipy's csr_matrix has int32 unless it is very large)."""
+    xy = np.array([[0.0, 0.0], [1.0, 0.0]])
+    for dt in (np.int32, np.int64):
+        indptr, indices = np.array([0, 1, 2], dtype=dt), np.array([1, 0], dtype=dt)
+        astar_csr(indptr, indices, np.ones(2), xy, [0], [0.0], [1], [0.0], (1.0, 0.0))
+
+
+if AVAILABLE:
+    _warm()
