@@ -8,6 +8,10 @@ blocked), segment by segment, stopping at a segment's first blocked piece. The n
 calls, so on small batches this kernel is what ``BlockedGrid.segments_blocked`` uses
 (docs/measurements.md, "Session 6: ingest and cold query").
 
+``prune_keep`` runs ``graphs.map_roadmap.prune_path``'s rounds with this traversal in one call
+(the numpy loop makes one batched check per round, ~40-60 us each; a warehouse query's path
+needed 1.4 ms; docs/measurements.md, "Session 7: warm map-roadmap query").
+
 Compiled with ``cache=True`` and loaded at import (see ``lego_core.search.grid_astar``);
 ``AVAILABLE`` is False without numba, and the numpy traversal is used.
 """
@@ -31,50 +35,87 @@ def _njit(fn):
 
 
 @_njit
-def _segments_blocked(blocked, ua, ub, strict_corners):  # pragma: no cover - compiled
+def _segment_blocked(blocked, ax, ay, bx, by, strict_corners):  # pragma: no cover - compiled
+    """One segment (ax, ay)-(bx, by) in cell units: ``BlockedGrid._traverse``'s answer."""
     h, w = blocked.shape
+    if not (0.0 <= ax <= w and 0.0 <= ay <= h and 0.0 <= bx <= w and 0.0 <= by <= h):
+        return True  # an end off the grid's closed box: the piece at that end is off it too
+    dx, dy = bx - ax, by - ay
+    fx = np.floor(min(ax, bx)) + 1.0
+    fy = np.floor(min(ay, by)) + 1.0
+    nx = max(int(np.ceil(max(ax, bx)) - fx), 0)
+    ny = max(int(np.ceil(max(ay, by)) - fy), 0)
+    t = np.empty(2 + nx + ny)
+    t[0] = 0.0
+    t[1] = 1.0
+    for i in range(nx):
+        t[2 + i] = ((fx + i) - ax) / dx
+    for i in range(ny):
+        t[2 + nx + i] = ((fy + i) - ay) / dy
+    for i in range(t.shape[0]):
+        t[i] = min(max(t[i], 0.0), 1.0)
+    t.sort()
+    length = np.sqrt(dx * dx + dy * dy)
+    for i in range(t.shape[0] - 1):
+        tm = 0.5 * (t[i] + t[i + 1])
+        px = ax + tm * dx
+        py = ay + tm * dy
+        col = int(np.floor(px))
+        row = int(np.floor(py))
+        if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
+            return True
+        if strict_corners and 0.0 < t[i] and t[i + 1] < 1.0 and (t[i + 1] - t[i]) * length <= CORNER_TOLERANCE:
+            cx = int(np.rint(px))  # through (or within CORNER_TOLERANCE of) a cell corner:
+            cy = int(np.rint(py))  # all four cells there count
+            for rr in range(cy - 1, cy + 1):
+                for cc in range(cx - 1, cx + 1):
+                    if rr < 0 or rr >= h or cc < 0 or cc >= w or blocked[rr, cc]:
+                        return True
+    return False
+
+
+@_njit
+def _segments_blocked(blocked, ua, ub, strict_corners):  # pragma: no cover - compiled
     m = ua.shape[0]
     out = np.zeros(m, dtype=np.bool_)
     for s in range(m):
-        ax, ay = ua[s, 0], ua[s, 1]
-        if not (0.0 <= ax <= w and 0.0 <= ay <= h and 0.0 <= ub[s, 0] <= w and 0.0 <= ub[s, 1] <= h):
-            out[s] = True  # an end off the grid's closed box: the piece at that end is off it too
-            continue
-        dx, dy = ub[s, 0] - ax, ub[s, 1] - ay
-        fx = np.floor(min(ax, ub[s, 0])) + 1.0
-        fy = np.floor(min(ay, ub[s, 1])) + 1.0
-        nx = max(int(np.ceil(max(ax, ub[s, 0])) - fx), 0)
-        ny = max(int(np.ceil(max(ay, ub[s, 1])) - fy), 0)
-        t = np.empty(2 + nx + ny)
-        t[0] = 0.0
-        t[1] = 1.0
-        for i in range(nx):
-            t[2 + i] = ((fx + i) - ax) / dx
-        for i in range(ny):
-            t[2 + nx + i] = ((fy + i) - ay) / dy
-        for i in range(t.shape[0]):
-            t[i] = min(max(t[i], 0.0), 1.0)
-        t.sort()
-        length = np.sqrt(dx * dx + dy * dy)
-        for i in range(t.shape[0] - 1):
-            tm = 0.5 * (t[i] + t[i + 1])
-            px = ax + tm * dx
-            py = ay + tm * dy
-            col = int(np.floor(px))
-            row = int(np.floor(py))
-            if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
-                out[s] = True
-                break
-            if strict_corners and 0.0 < t[i] and t[i + 1] < 1.0 and (t[i + 1] - t[i]) * length <= CORNER_TOLERANCE:
-                cx = int(np.rint(px))  # through (or within CORNER_TOLERANCE of) a cell corner:
-                cy = int(np.rint(py))  # all four cells there count
-                for rr in range(cy - 1, cy + 1):
-                    for cc in range(cx - 1, cx + 1):
-                        if rr < 0 or rr >= h or cc < 0 or cc >= w or blocked[rr, cc]:
-                            out[s] = True
-                if out[s]:
-                    break
+        out[s] = _segment_blocked(blocked, ua[s, 0], ua[s, 1], ub[s, 0], ub[s, 1], strict_corners)
     return out
+
+
+@_njit
+def _prune_keep(blocked, up, max_rounds, strict_corners):  # pragma: no cover - compiled
+    """``graphs.map_roadmap.prune_path``'s rounds on a path in cell units: the mask of the points kept."""
+    k = up.shape[0]
+    alive = np.arange(k)  # the current path: indices into up
+    size = k
+    idle = 0
+    for r in range(max_rounds):
+        if size <= 2 or idle >= 2:
+            break
+        first = 1 + r % 2
+        if first >= size - 1:
+            idle += 1
+            continue
+        drop = np.zeros(size, dtype=np.bool_)
+        any_ok = False
+        for j in range(first, size - 1, 2):  # every other interior point, its neighbours kept
+            a = alive[j - 1]
+            b = alive[j + 1]
+            if not _segment_blocked(blocked, up[a, 0], up[a, 1], up[b, 0], up[b, 1], strict_corners):
+                drop[j] = True
+                any_ok = True
+        idle = 0 if any_ok else idle + 1
+        n = 0
+        for j in range(size):
+            if not drop[j]:
+                alive[n] = alive[j]
+                n += 1
+        size = n
+    keep = np.zeros(k, dtype=np.bool_)
+    for j in range(size):
+        keep[alive[j]] = True
+    return keep
 
 
 def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
@@ -86,6 +127,14 @@ def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray, strict
                              bool(strict_corners))
 
 
+def prune_keep(blocked: np.ndarray, up: np.ndarray, max_rounds: int, strict_corners: bool = False) -> np.ndarray:
+    """bool[k]: the points of the path ``up`` (cell units) that ``graphs.map_roadmap.prune_path``'s
+    rounds keep when its edge test is ``segments_blocked``'s (the same rounds, segments and float
+    operations; one call instead of one batched check per round)."""
+    return _prune_keep(np.ascontiguousarray(blocked, dtype=np.bool_), np.ascontiguousarray(up, dtype=np.float64),
+                       int(max_rounds), bool(strict_corners))
+
+
 def _warm() -> None:
     """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
     blocked = np.zeros((3, 3), dtype=np.bool_)
@@ -93,6 +142,7 @@ def _warm() -> None:
     blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)), strict_corners=True)
+    prune_keep(blocked, np.array([[0.5, 0.5], [1.5, 1.5], [2.5, 2.5]]), 4)
 
 
 if AVAILABLE:

@@ -29,6 +29,8 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from lego_core.domains.occupancy import OccupancyGridDomain
+from lego_core.geometry import grid_kernels
 from lego_core.graphs.csr import path_from_predecessors
 from lego_core.graphs.skeleton import MapSkeleton, SkeletonConfig
 from lego_core.search import roadmap_astar
@@ -43,9 +45,14 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64, edges_valid=None)
     every other interior vertex (alternating parity) for a free segment between its two neighbours
     and drops those that have one; stops when two rounds in a row drop nothing. Like greedy
     shortcutting it keeps a subset of the vertices, in ~log(k) calls instead of ~k (256 x 256 maze:
-    3.9 vs 70.7 ms per query for the same cost). ``edges_valid``: the edge test, default the domain's."""
-    check = edges_valid or domain.edges_valid
+    3.9 vs 70.7 ms per query for the same cost). ``edges_valid``: the edge test, default the domain's.
+    On an occupancy grid with its own edge test the rounds run compiled, in one call, with the same
+    result (``geometry.grid_kernels.prune_keep``)."""
     path = np.asarray(path, dtype=float)
+    grid = _kernel_grid(domain) if edges_valid is None else None
+    if grid is not None and len(path) > 2 and np.isfinite(path).all():
+        return path[grid_kernels.prune_keep(grid.blocked, (path - grid.origin) / grid.resolution, max_rounds)]
+    check = edges_valid or domain.edges_valid
     idle = 0
     for r in range(max_rounds):
         if len(path) <= 2 or idle >= 2:
@@ -60,6 +67,15 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64, edges_valid=None)
         keep[mid[ok]] = False
         path = path[keep]
     return path
+
+
+def _kernel_grid(domain):
+    """The domain's BlockedGrid when its edge test is exactly ``BlockedGrid.segments_blocked``'s
+    (an occupancy grid domain that does not override it) and numba is there, else None."""
+    if grid_kernels.AVAILABLE and isinstance(domain, OccupancyGridDomain) \
+            and type(domain).edges_valid is OccupancyGridDomain.edges_valid:
+        return domain.grid
+    return None
 
 
 class MapRoadmap:

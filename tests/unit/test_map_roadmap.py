@@ -154,3 +154,28 @@ def test_coarse_levels_out_of_range_is_refused():
     for bad in (-1, 9):
         with pytest.raises(ValueError, match="coarse_levels must be in 0..8"):
             SkeletonConfig(coarse_levels=bad)
+
+
+def test_compiled_pruning_keeps_what_the_batched_rounds_keep():
+    """prune_path on an occupancy grid runs its rounds compiled (grid_kernels.prune_keep): the same
+    points as the numpy rounds with the domain's batched edge test, on roadmap paths and on random
+    walks (which leave the map and cross walls)."""
+    d = mg.maze(96, corridor=3, wall=1, seed=4, resolution=0.1).domain(robot_radius=0.1)
+    mr = MapRoadmap(d)
+    batched = lambda a, b: d.edges_valid(a, b)  # noqa: E731 - a test of its own: the numpy rounds
+    paths = []
+    for s, g in _queries(d, 12, seed=5):
+        direct, (ns, ds), (ng, dg) = mr._joins(s, g)
+        if not direct and len(ns) and len(ng):
+            nodes = mr._search(s, g, ns, ds, ng, dg)
+            if nodes is not None:
+                paths.append(np.vstack([s[None], mr.vertices[nodes], g[None]]))
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        paths.append(np.cumsum(rng.normal(0.0, 0.4, size=(int(rng.integers(3, 60)), 2)), axis=0) + 4.0)
+    assert len(paths) >= 25
+    for path in paths:
+        for rounds in (1, 3, 64):
+            compiled = prune_path(d, path, max_rounds=rounds)
+            assert np.array_equal(compiled, prune_path(d, path, max_rounds=rounds, edges_valid=batched))
+    assert sum(len(prune_path(d, p)) < len(p) for p in paths) >= 10  # the rounds did drop points
