@@ -5,8 +5,9 @@ doors of room grids; ``MapRoadmap`` is the per-map answer (``graphs.skeleton.Map
 and edges, every edge checked once when the map is built). A query joins start and goal to their
 ``k`` nearest visible nodes (8k once if none is visible; the direct segment and both joins in one
 batched check) and runs one search between the virtual start and goal on the roadmap's CSR
-arrays: a compiled A* with the Euclidean heuristic and an exit when the goal is reached
-(``search.roadmap_astar``; no graph copied). Without numba, scipy's Dijkstra (no target: a
+arrays: a compiled A* whose heuristic is the larger of the Euclidean distance and the bounds of
+16 landmarks' distances (ALT), with an exit when the goal is reached (``search.roadmap_astar``;
+no graph copied). Without numba, scipy's Dijkstra (no target: a
 distance limit of 1.5x the straight-line distance; when the best goal total lies beyond it, a
 second run with that total as the limit, which is exact; tripled while no goal node is reached),
 on a pooled copy of the graph whose start row is rewritten per query; both give the same optimum.
@@ -83,6 +84,12 @@ class MapRoadmap:
 
     #: The skeleton's settings for the map roadmap: coarser open lattices far from obstacles.
     SKELETON = SkeletonConfig(coarse_levels=3)
+    #: Landmarks of the A*'s heuristic (``search.roadmap_astar.landmark_distances``): one Dijkstra
+    #: each at build time and n x 16 distances kept (4 MB on the 2000 x 2000 warehouse's 32k
+    #: nodes). There, on bench_ros's queries, 0 / 4 / 8 / 16 landmarks: search CPU median 1.46 /
+    #: 0.50 / 0.41 / 0.37 ms, p95 9.0 / 3.0 / 2.5 / 1.7 ms, for 0.06-0.23 s more build CPU
+    #: (docs/measurements.md, "Session 7: warm map-roadmap query").
+    LANDMARKS = 16
 
     def __init__(self, domain, k: int = 12, config: SkeletonConfig | None = None):
         t0 = time.perf_counter()
@@ -96,6 +103,8 @@ class MapRoadmap:
         # the A*'s inputs, contiguous and writable once (one compiled signature for every query)
         self._xy = np.array(rm.vertices, dtype=np.float64, order="C")
         self._csr = tuple(np.ascontiguousarray(a) for a in (self.graph.indptr, self.graph.indices, self.graph.data))
+        self._landmarks = roadmap_astar.landmark_distances(self.graph, self.LANDMARKS) \
+            if roadmap_astar.AVAILABLE else None
         self.tree = cKDTree(rm.vertices) if len(rm.vertices) else None
         self._pool: queue.SimpleQueue = queue.SimpleQueue()  # query graphs (``_query_graph``)
         self.build_time_s = time.perf_counter() - t0
@@ -244,7 +253,8 @@ class MapRoadmap:
         method = method or ("astar" if roadmap_astar.AVAILABLE else "dijkstra")
         if method == "astar":
             indptr, indices, data = self._csr
-            nodes, _, _ = roadmap_astar.astar_csr(indptr, indices, data, self._xy, ns, ds, ng, dg, goal)
+            nodes, _, _ = roadmap_astar.astar_csr(indptr, indices, data, self._xy, ns, ds, ng, dg, goal,
+                                                  self._landmarks)
             return nodes
         if method != "dijkstra":
             raise ValueError(f"search method must be 'astar' or 'dijkstra', got {method!r}")

@@ -15,7 +15,7 @@ from lego_core.domains.map_files import load_map_yaml
 from lego_core.domains.occupancy import OccupancyGridDomain
 from lego_core.graphs.map_roadmap import MapRoadmap
 from lego_core.search import roadmap_astar
-from lego_core.search.roadmap_astar import astar_csr
+from lego_core.search.roadmap_astar import astar_csr, landmark_distances
 
 pytestmark = pytest.mark.skipif(not roadmap_astar.AVAILABLE, reason="numba is not installed: no compiled A*")
 
@@ -62,9 +62,10 @@ def test_random_roadmaps_same_optimum_as_dijkstra(seed):
     ns, ds = _joins(rng, xy, start, int(rng.integers(1, 6)))
     ng, dg = _joins(rng, xy, goal, int(rng.integers(1, 6)))
     best = _dijkstra_optimum(graph, ns, ds, ng, dg)
-    for index_type in (np.int32, np.int64):
+    landmarks = landmark_distances(graph, 4)  # small radii leave several components: joins may span them
+    for index_type, lm in ((np.int32, None), (np.int64, None), (np.int32, landmarks), (np.int64, landmarks)):
         nodes, cost, expanded = astar_csr(graph.indptr.astype(index_type), graph.indices.astype(index_type),
-                                          graph.data, xy, ns, ds, ng, dg, goal)
+                                          graph.data, xy, ns, ds, ng, dg, goal, lm)
         if not np.isfinite(best):
             assert nodes is None and cost == np.inf
             continue
@@ -72,16 +73,38 @@ def test_random_roadmaps_same_optimum_as_dijkstra(seed):
         assert _cost_along(graph, nodes, ns, ds, ng, dg) == pytest.approx(cost, rel=1e-12)
         assert 0 <= expanded <= n + 5  # (re-expansions, if any, are a few rounding cases)
     # a heap with room for one entry must grow (the search is run again), with the same answer
-    again = astar_csr(graph.indptr, graph.indices, graph.data, xy, ns, ds, ng, dg, goal, heap_room=1)
+    again = astar_csr(graph.indptr, graph.indices, graph.data, xy, ns, ds, ng, dg, goal, landmarks, heap_room=1)
     assert again[1] == cost or (not np.isfinite(best) and again[0] is None)
+
+
+def test_landmarks_are_graph_distances_spread_over_the_largest_component():
+    rng = np.random.default_rng(3)
+    xy, graph = _random_roadmap(rng, 300, radius=0.1, stretch=0.2)
+    lm = landmark_distances(graph, 6)
+    full = dijkstra(graph)
+    _, label = sparse.csgraph.connected_components(graph, directed=False)
+    largest = np.bincount(label).argmax()
+    assert lm.shape == (300, 6) and lm.flags.c_contiguous
+    chosen = [int(np.flatnonzero(np.all(np.isclose(full, col[None]) | (np.isinf(full) & np.isinf(col[None])), axis=1))[0])
+              for col in lm.T]  # the node each column is the distances of
+    assert len(set(chosen)) == 6 and all(label[c] == largest for c in chosen)
+    # farthest-point selection: each landmark is at least as far from the earlier ones as any node
+    for i in range(1, 6):
+        near = full[chosen[:i]].min(axis=0)
+        assert near[chosen[i]] == pytest.approx(near[label == largest].max())
+    assert landmark_distances(graph, 0).shape == (300, 0)
 
 
 def test_unreachable_goal_and_a_goal_at_a_start_node():
     xy = np.array([[0.0, 0.0], [1.0, 0.0], [5.0, 0.0], [6.0, 0.0]])
     graph = sparse.csr_matrix((np.ones(4), ([0, 1, 2, 3], [1, 0, 3, 2])), shape=(4, 4))
     args = (graph.indptr, graph.indices, graph.data, xy)
-    nodes, cost, _ = astar_csr(*args, [0], [0.5], [3], [1.0], (7.0, 0.0))  # another component
-    assert nodes is None and cost == np.inf
+    for lm in (None, landmark_distances(graph, 2)):
+        nodes, cost, _ = astar_csr(*args, [0], [0.5], [3], [1.0], (7.0, 0.0), lm)  # another component
+        assert nodes is None and cost == np.inf
+    # goal joins in both components (the goal point links them): the path may cross from either
+    nodes, cost, _ = astar_csr(*args, [3], [0.5], [1, 2], [2.0, 9.0], (3.0, 0.0), landmark_distances(graph, 2))
+    assert nodes is not None and nodes.tolist() == [3, 2] and cost == pytest.approx(10.5)
     nodes, cost, _ = astar_csr(*args, [1], [0.25], [1], [0.5], (1.5, 0.0))  # both joins at node 1
     assert nodes.tolist() == [1] and cost == pytest.approx(0.75)
     nodes, cost, _ = astar_csr(*args, [0], [0.5], [1, 0], [0.5, 5.0], (1.5, 0.0))
