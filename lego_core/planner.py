@@ -418,14 +418,17 @@ class Planner:
             raise PlanningError(ErrorCode.INVALID_REQUEST, f"start {start.tolist()} is not finite")
         if not np.isfinite(goal).all():
             raise PlanningError(ErrorCode.INVALID_REQUEST, f"goal {goal.tolist()} is not finite")
-        lo, hi = d.lower.tolist(), d.upper.tolist()
-        if not d.in_bounds(start[None])[0]:
-            raise PlanningError(ErrorCode.START_OUTSIDE_MAP, f"start {start.tolist()} is outside the bounds {lo}..{hi}")
-        if not d.in_bounds(goal[None])[0]:
+        both = np.stack([start, goal])  # one call per test for the two (each call is ~30-70 us of numpy overhead)
+        inside = d.in_bounds(both)
+        if not inside.all():
+            lo, hi = d.lower.tolist(), d.upper.tolist()
+            if not inside[0]:
+                raise PlanningError(ErrorCode.START_OUTSIDE_MAP, f"start {start.tolist()} is outside the bounds {lo}..{hi}")
             raise PlanningError(ErrorCode.GOAL_OUTSIDE_MAP, f"goal {goal.tolist()} is outside the bounds {lo}..{hi}")
-        if not d.is_valid(start[None])[0]:
+        free = d.is_valid(both)
+        if not free[0]:
             raise PlanningError(ErrorCode.START_OCCUPIED, f"start {start.tolist()} is occupied (or too close to an obstacle)")
-        if not d.is_valid(goal[None])[0]:
+        if not free[1]:
             moved = d.nearest_free(goal, tolerance) if tolerance > 0 else None
             if moved is None:
                 raise PlanningError(ErrorCode.GOAL_OCCUPIED,
