@@ -2,8 +2,9 @@
 
 ``segments_blocked(blocked, ua, ub)`` answers exactly as ``BlockedGrid._traverse`` for finite
 segments in cell units: the same float operations (the parameters where the segment crosses cell
-boundaries, clipped to [0, 1], sorted; the cell of each piece's midpoint; off the grid is
-blocked), segment by segment, stopping at a segment's first blocked piece. The numpy traversal is
+boundaries, clipped to [0, 1], in sorted order, here by merging each axis's monotonic run; the
+cell of each piece's midpoint; off the grid is blocked), segment by segment, stopping at a
+segment's first blocked piece. The numpy traversal is
 ~40 array operations per call (0.1-0.3 ms however few the segments); a cold query makes a few such
 calls, so on small batches this kernel is what ``BlockedGrid.segments_blocked`` uses
 (docs/measurements.md, "Session 6: ingest and cold query").
@@ -35,8 +36,35 @@ def _njit(fn):
 
 
 @_njit
+def _piece_blocked(blocked, ax, ay, dx, dy, length, t0, t1, strict_corners):  # pragma: no cover - compiled
+    """The piece [t0, t1] of the segment (ax, ay) + t (dx, dy): its midpoint's cell is blocked or
+    off the grid (``strict_corners``: or it is a corner point with a blocked cell there)."""
+    h, w = blocked.shape
+    tm = 0.5 * (t0 + t1)
+    px = ax + tm * dx
+    py = ay + tm * dy
+    col = int(np.floor(px))
+    row = int(np.floor(py))
+    if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
+        return True
+    if strict_corners and 0.0 < t0 and t1 < 1.0 and (t1 - t0) * length <= CORNER_TOLERANCE:
+        cx = int(np.rint(px))  # through (or within CORNER_TOLERANCE of) a cell corner:
+        cy = int(np.rint(py))  # all four cells there count
+        for rr in range(cy - 1, cy + 1):
+            for cc in range(cx - 1, cx + 1):
+                if rr < 0 or rr >= h or cc < 0 or cc >= w or blocked[rr, cc]:
+                    return True
+    return False
+
+
+@_njit
 def _segment_blocked(blocked, ax, ay, bx, by, strict_corners):  # pragma: no cover - compiled
-    """One segment (ax, ay)-(bx, by) in cell units: ``BlockedGrid._traverse``'s answer."""
+    """One segment (ax, ay)-(bx, by) in cell units: ``BlockedGrid._traverse``'s answer. The pieces
+    are those between consecutive values of the sorted parameters {0, 1, the crossings of each
+    axis's cell boundaries, clipped to [0, 1]}: each axis's crossings ((f + i) - a) / d are
+    monotonic in i (increasing for d > 0, decreasing for d < 0; clipping keeps that), so merging
+    the two runs gives the sorted values without a sort or an array (3.3x faster than sorting on
+    ~60-cell warehouse segments, the same answers: tests/unit/test_grid_kernels.py)."""
     h, w = blocked.shape
     if not (0.0 <= ax <= w and 0.0 <= ay <= h and 0.0 <= bx <= w and 0.0 <= by <= h):
         return True  # an end off the grid's closed box: the piece at that end is off it too
@@ -45,33 +73,29 @@ def _segment_blocked(blocked, ax, ay, bx, by, strict_corners):  # pragma: no cov
     fy = np.floor(min(ay, by)) + 1.0
     nx = max(int(np.ceil(max(ax, bx)) - fx), 0)
     ny = max(int(np.ceil(max(ay, by)) - fy), 0)
-    t = np.empty(2 + nx + ny)
-    t[0] = 0.0
-    t[1] = 1.0
-    for i in range(nx):
-        t[2 + i] = ((fx + i) - ax) / dx
-    for i in range(ny):
-        t[2 + nx + i] = ((fy + i) - ay) / dy
-    for i in range(t.shape[0]):
-        t[i] = min(max(t[i], 0.0), 1.0)
-    t.sort()
     length = np.sqrt(dx * dx + dy * dy)
-    for i in range(t.shape[0] - 1):
-        tm = 0.5 * (t[i] + t[i + 1])
-        px = ax + tm * dx
-        py = ay + tm * dy
-        col = int(np.floor(px))
-        row = int(np.floor(py))
-        if row < 0 or row >= h or col < 0 or col >= w or blocked[row, col]:
+    ix = 0
+    iy = 0
+    prev = 0.0
+    while ix < nx or iy < ny:
+        tx = 2.0  # past every value when the axis has no crossings left
+        ty = 2.0
+        if ix < nx:
+            k = ix if dx > 0 else nx - 1 - ix
+            tx = min(max(((fx + k) - ax) / dx, 0.0), 1.0)
+        if iy < ny:
+            k = iy if dy > 0 else ny - 1 - iy
+            ty = min(max(((fy + k) - ay) / dy, 0.0), 1.0)
+        if tx <= ty:
+            t = tx
+            ix += 1
+        else:
+            t = ty
+            iy += 1
+        if _piece_blocked(blocked, ax, ay, dx, dy, length, prev, t, strict_corners):
             return True
-        if strict_corners and 0.0 < t[i] and t[i + 1] < 1.0 and (t[i + 1] - t[i]) * length <= CORNER_TOLERANCE:
-            cx = int(np.rint(px))  # through (or within CORNER_TOLERANCE of) a cell corner:
-            cy = int(np.rint(py))  # all four cells there count
-            for rr in range(cy - 1, cy + 1):
-                for cc in range(cx - 1, cx + 1):
-                    if rr < 0 or rr >= h or cc < 0 or cc >= w or blocked[rr, cc]:
-                        return True
-    return False
+        prev = t
+    return _piece_blocked(blocked, ax, ay, dx, dy, length, prev, 1.0, strict_corners)
 
 
 @_njit
