@@ -18,6 +18,13 @@ the node does (lego_planner_ros/runner.py). Wall-clock medians / p95 in ms, and 
 (``time.process_time``) of all ``Planner.plan`` calls; ``--out``: the figures as JSON.
 Run it against another tree (the "before") with PYTHONPATH pointing there: the maps, queries and
 wrapped names are looked up in the tree that is imported.
+
+  PYTHONPATH=. .venv/bin/python scripts/bench_warm_query.py --compare-search
+
+times the map roadmap's search alone on the same queries' joins, CPU time per search: scipy's
+Dijkstra (``MapRoadmap._search(..., method="dijkstra")``) and the compiled A* with 0, 4, 8 and 16
+landmarks (``search.roadmap_astar``), with the nodes each A* expanded and the largest relative
+difference of its optimum from the Dijkstra's (trees with roadmap_astar only).
 """
 from __future__ import annotations
 
@@ -71,6 +78,49 @@ def install_timers(acc: dict) -> list[str]:
     return found
 
 
+def compare_search(name: str, mr, pairs) -> dict:
+    """CPU ms per search on the queries' joins: scipy's Dijkstra and the A* with 0/4/8/16 landmarks."""
+    from lego_core.search import roadmap_astar
+
+    joins = [(np.asarray(s, float), np.asarray(g, float)) for s, g in pairs]
+    joins = [(s, g, mr._joins(s, g)) for s, g in joins]
+    joins = [(s, g, ns, ds, ng, dg) for s, g, (direct, (ns, ds), (ng, dg)) in joins if not direct and len(ns) and len(ng)]
+
+    def through(s, g, nodes):
+        return float(np.linalg.norm(np.diff(np.vstack([s, mr.vertices[nodes], g]), axis=0), axis=1).sum())
+
+    rows, ref = {}, []
+    for s, g, ns, ds, ng, dg in joins:
+        c = time.process_time()
+        nodes = mr._search(s, g, ns, ds, ng, dg, method="dijkstra")
+        rows.setdefault("dijkstra", []).append((time.process_time() - c, 0))
+        ref.append(through(s, g, nodes))
+    entry = {"map": name, "searches": len(joins), "search_cpu_ms": {}}
+    for count in (0, 4, 8, 16):
+        c = time.process_time()
+        table = roadmap_astar.landmark_distances(mr.graph, count) if count else None
+        build = time.process_time() - c
+        worst = 0.0
+        for (s, g, ns, ds, ng, dg), best in zip(joins, ref):
+            c = time.process_time()
+            nodes, _, expanded = roadmap_astar.astar_csr(*mr._csr, mr._xy, ns, ds, ng, dg, g, table)
+            rows.setdefault(f"astar_{count}", []).append((time.process_time() - c, expanded))
+            worst = max(worst, abs(through(s, g, nodes) - best) / best)
+        entry.setdefault("landmark_build_cpu_s", {})[count] = build
+        entry.setdefault("max_rel_cost_diff", {})[count] = worst
+    print(f"\n{name}: {len(joins)} searches (CPU ms per search; nodes expanded)")
+    for k, v in rows.items():
+        t, e = np.array(v).T
+        entry["search_cpu_ms"][k] = {"median": float(np.median(t) * 1e3), "p95": float(np.percentile(t, 95) * 1e3),
+                                     "expanded_median": float(np.median(e)), "expanded_p95": float(np.percentile(e, 95))}
+        extra = "" if k == "dijkstra" else (
+            f"   expanded median {np.median(e):.0f} p95 {np.percentile(e, 95):.0f}; landmarks built in "
+            f"{entry['landmark_build_cpu_s'][int(k.split('_')[1])]:.3f} s; max rel. cost diff "
+            f"{entry['max_rel_cost_diff'][int(k.split('_')[1])]:.1e}")
+        print(f"  {k:10s} median {np.median(t) * 1e3:7.3f} ms   p95 {np.percentile(t, 95) * 1e3:7.3f} ms{extra}")
+    return entry
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--maps", nargs="+", default=["tb3", "depot", "warehouse"], choices=["tb3", "depot", "warehouse"])
@@ -78,6 +128,8 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--msg", action="store_true", help="also time path_to_msg and stats_to_msg (ROS messages)")
+    ap.add_argument("--compare-search", action="store_true",
+                    help="time the search alone: scipy's Dijkstra and the A* with 0/4/8/16 landmarks")
     ap.add_argument("--out", type=Path, default=None)
     args = ap.parse_args(argv)
 
@@ -115,6 +167,9 @@ def main(argv=None) -> int:
         build_s = time.perf_counter() - t
         planner.warm_up()
         pairs = pick_queries(data, res, origin, 0.2, args.requests + args.warmup, args.seed + order[key])
+        if args.compare_search:
+            report["maps"].append(compare_search(name, mr, pairs[args.warmup:]))
+            continue
         gc.collect()
         gc.freeze()  # as the node's runner does after start-up: the modules' objects out of the GC's passes
         rows, cpu, poses, failed = [], 0.0, [], 0
