@@ -86,9 +86,9 @@ class MapRoadmap:
     SKELETON = SkeletonConfig(coarse_levels=3)
     #: Landmarks of the A*'s heuristic (``search.roadmap_astar.landmark_distances``): one Dijkstra
     #: each at build time and n x 16 distances kept (4 MB on the 2000 x 2000 warehouse's 32k
-    #: nodes). There, on bench_ros's queries, 0 / 4 / 8 / 16 landmarks: search CPU median 1.46 /
-    #: 0.50 / 0.41 / 0.37 ms, p95 9.0 / 3.0 / 2.5 / 1.7 ms, for 0.06-0.23 s more build CPU
-    #: (docs/measurements.md, "Session 7: warm map-roadmap query").
+    #: nodes). There, on bench_ros's queries, 0 / 4 / 8 / 16 landmarks: search CPU median 1.74 /
+    #: 0.54 / 0.52 / 0.42 ms, p95 9.8 / 3.1 / 2.6 / 2.0 ms (scipy's Dijkstra 10.7 / 14.0), for
+    #: 0.07 / 0.12 / 0.22 s more build CPU (docs/measurements.md, "Session 7: warm map-roadmap query").
     LANDMARKS = 16
 
     def __init__(self, domain, k: int = 12, config: SkeletonConfig | None = None):
