@@ -4,16 +4,19 @@ Uniform roadmaps (Halton, and the learned nodes beside them) miss the corridors 
 doors of room grids; ``MapRoadmap`` is the per-map answer (``graphs.skeleton.MapSkeleton``'s nodes
 and edges, every edge checked once when the map is built). A query joins start and goal to their
 ``k`` nearest visible nodes (8k once if none is visible; the direct segment and both joins in one
-batched check) and runs one Dijkstra from the start with an early exit (scipy's Dijkstra has no
-target: a distance limit of 1.5x the straight-line distance; when the best goal total lies beyond
-it, a second run with that total as the limit, which is exact; tripled while no goal node is
-reached), on a pooled copy of the graph whose start row is rewritten per query. The path is then
-pruned (``prune_path``). The skeleton's nodes are sparser far from obstacles
+batched check) and runs one search between the virtual start and goal on the roadmap's CSR
+arrays: a compiled A* whose heuristic is the larger of the Euclidean distance and the bounds of
+16 landmarks' distances (ALT), with an exit when the goal is reached (``search.roadmap_astar``;
+no graph copied). Without numba, scipy's Dijkstra (no target: a
+distance limit of 1.5x the straight-line distance; when the best goal total lies beyond it, a
+second run with that total as the limit, which is exact; tripled while no goal node is reached),
+on a pooled copy of the graph whose start row is rewritten per query; both give the same optimum.
+The path is then pruned (``prune_path``). The skeleton's nodes are sparser far from obstacles
 (``SkeletonConfig.coarse_levels``, ``MapRoadmap.SKELETON``). Built once per domain object
 (``MapRoadmap.of``), optionally in the background (``MapRoadmap.start_building``), so that a map's
 ingest does not wait for it.
-Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows) and "Node
-performance (session 5)".
+Measured: docs/measurements.md, "Maps: mazes, rooms, caves" (the skeleton-base rows), "Node
+performance (session 5)" and "Session 7: warm map-roadmap query".
 """
 from __future__ import annotations
 
@@ -27,8 +30,11 @@ from scipy import sparse
 from scipy.sparse.csgraph import dijkstra
 from scipy.spatial import cKDTree
 
+from lego_core.domains.occupancy import OccupancyGridDomain
+from lego_core.geometry import grid_kernels
 from lego_core.graphs.csr import path_from_predecessors
 from lego_core.graphs.skeleton import MapSkeleton, SkeletonConfig
+from lego_core.search import roadmap_astar
 
 _instances: "weakref.WeakKeyDictionary" = weakref.WeakKeyDictionary()
 _lock = threading.Lock()
@@ -40,9 +46,14 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64, edges_valid=None)
     every other interior vertex (alternating parity) for a free segment between its two neighbours
     and drops those that have one; stops when two rounds in a row drop nothing. Like greedy
     shortcutting it keeps a subset of the vertices, in ~log(k) calls instead of ~k (256 x 256 maze:
-    3.9 vs 70.7 ms per query for the same cost). ``edges_valid``: the edge test, default the domain's."""
-    check = edges_valid or domain.edges_valid
+    3.9 vs 70.7 ms per query for the same cost). ``edges_valid``: the edge test, default the domain's.
+    On an occupancy grid with its own edge test the rounds run compiled, in one call, with the same
+    result (``geometry.grid_kernels.prune_keep``)."""
     path = np.asarray(path, dtype=float)
+    grid = _kernel_grid(domain) if edges_valid is None else None
+    if grid is not None and len(path) > 2 and np.isfinite(path).all():
+        return path[grid_kernels.prune_keep(grid.blocked, (path - grid.origin) / grid.resolution, max_rounds)]
+    check = edges_valid or domain.edges_valid
     idle = 0
     for r in range(max_rounds):
         if len(path) <= 2 or idle >= 2:
@@ -59,11 +70,26 @@ def prune_path(domain, path: np.ndarray, max_rounds: int = 64, edges_valid=None)
     return path
 
 
+def _kernel_grid(domain):
+    """The domain's BlockedGrid when its edge test is exactly ``BlockedGrid.segments_blocked``'s
+    (an occupancy grid domain that does not override it) and numba is there, else None."""
+    if grid_kernels.AVAILABLE and isinstance(domain, OccupancyGridDomain) \
+            and type(domain).edges_valid is OccupancyGridDomain.edges_valid:
+        return domain.grid
+    return None
+
+
 class MapRoadmap:
     """The checked skeleton roadmap of one occupancy domain and its shortest-path query."""
 
     #: The skeleton's settings for the map roadmap: coarser open lattices far from obstacles.
     SKELETON = SkeletonConfig(coarse_levels=3)
+    #: Landmarks of the A*'s heuristic (``search.roadmap_astar.landmark_distances``): one Dijkstra
+    #: each at build time and n x 16 distances kept (4 MB on the 2000 x 2000 warehouse's 32k
+    #: nodes). There, on bench_ros's queries, 0 / 4 / 8 / 16 landmarks: search CPU median 1.74 /
+    #: 0.54 / 0.52 / 0.42 ms, p95 9.8 / 3.1 / 2.6 / 2.0 ms (scipy's Dijkstra 10.7 / 14.0), for
+    #: 0.07 / 0.12 / 0.22 s more build CPU (docs/measurements.md, "Session 7: warm map-roadmap query").
+    LANDMARKS = 16
 
     def __init__(self, domain, k: int = 12, config: SkeletonConfig | None = None):
         t0 = time.perf_counter()
@@ -74,6 +100,11 @@ class MapRoadmap:
         self.vertices = rm.vertices
         self.num_edges = rm.num_edges
         self.graph = rm.csgraph()
+        # the A*'s inputs, contiguous and writable once (one compiled signature for every query)
+        self._xy = np.array(rm.vertices, dtype=np.float64, order="C")
+        self._csr = tuple(np.ascontiguousarray(a) for a in (self.graph.indptr, self.graph.indices, self.graph.data))
+        self._landmarks = roadmap_astar.landmark_distances(self.graph, self.LANDMARKS) \
+            if roadmap_astar.AVAILABLE else None
         self.tree = cKDTree(rm.vertices) if len(rm.vertices) else None
         self._pool: queue.SimpleQueue = queue.SimpleQueue()  # query graphs (``_query_graph``)
         self.build_time_s = time.perf_counter() - t0
@@ -209,6 +240,28 @@ class MapRoadmap:
             return np.stack([start, goal])
         if len(ns) == 0 or len(ng) == 0:
             return None
+        idx = self._search(start, goal, ns, ds, ng, dg)
+        if idx is None:
+            return None
+        return prune_path(self.domain, np.vstack([start[None], self.vertices[idx], goal[None]]))
+
+    def _search(self, start, goal, ns, ds, ng, dg, method: str | None = None) -> np.ndarray | None:
+        """The roadmap nodes of a least-cost path from the virtual start (joined to nodes ``ns`` at
+        lengths ``ds``) to the virtual goal (joined from ``ng`` at ``dg``), first to last, or None
+        when no goal node is reachable. ``method``: "astar" (``search.roadmap_astar``, the default
+        when numba is installed) or "dijkstra" (scipy's, the fallback and the yardstick)."""
+        method = method or ("astar" if roadmap_astar.AVAILABLE else "dijkstra")
+        if method == "astar":
+            indptr, indices, data = self._csr
+            nodes, _, _ = roadmap_astar.astar_csr(indptr, indices, data, self._xy, ns, ds, ng, dg, goal,
+                                                  self._landmarks)
+            return nodes
+        if method != "dijkstra":
+            raise ValueError(f"search method must be 'astar' or 'dijkstra', got {method!r}")
+        return self._dijkstra_search(start, goal, ns, ds, ng, dg)
+
+    def _dijkstra_search(self, start, goal, ns, ds, ng, dg) -> np.ndarray | None:
+        """``_search`` by scipy's Dijkstra from the virtual start (row n of a pooled query graph)."""
         n, nnz = len(self.vertices), self.graph.nnz
         graph = self._query_graph()
         try:
@@ -234,5 +287,4 @@ class MapRoadmap:
             self._pool.put(graph)
         if not np.isfinite(total[best]):
             return None
-        idx = path_from_predecessors(pred, n, int(ng[best]))
-        return prune_path(self.domain, np.vstack([start[None], self.vertices[idx[1:]], goal[None]]))
+        return path_from_predecessors(pred, n, int(ng[best]))[1:]

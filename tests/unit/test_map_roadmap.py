@@ -11,7 +11,6 @@ from scipy.sparse.csgraph import dijkstra
 
 from lego_core.domains import map_generators as mg
 from lego_core.domains.occupancy import OccupancyGridDomain
-from lego_core.graphs.csr import path_from_predecessors
 from lego_core.graphs.map_roadmap import MapRoadmap, prune_path
 from lego_core.graphs.skeleton import OPEN, MapSkeleton, SkeletonConfig
 from lego_core.planner import Planner, PlannerConfig, path_cost
@@ -40,19 +39,20 @@ def _queries(domain, count, seed):
     return out
 
 
-def _reference_path(mr: MapRoadmap, start, goal):
-    """The query as the simplest correct code does it: a fresh graph with a start row, a Dijkstra
-    over the whole graph, the best joined goal node, pruning."""
-    direct, (ns, ds), (ng, dg) = mr._joins(start, goal)
-    if direct:
-        return np.stack([start, goal])
+def _reference_cost(mr: MapRoadmap, start, goal, joins):
+    """The roadmap optimum as the simplest correct code finds it: a fresh graph with a start row, a
+    Dijkstra over the whole graph, the best joined goal node."""
+    _, (ns, ds), (ng, dg) = joins
     n, g = len(mr.vertices), mr.graph
     graph = sparse.csr_matrix((np.concatenate([g.data, ds]), np.concatenate([g.indices, ns]),
                                np.append(g.indptr, g.nnz + len(ns))), shape=(n + 1, n + 1))
-    dist, pred = dijkstra(graph, indices=n, return_predecessors=True)
-    best = int(np.argmin(dist[ng] + dg))
-    idx = path_from_predecessors(pred, n, int(ng[best]))
-    return prune_path(mr.domain, np.vstack([start[None], mr.vertices[idx[1:]], goal[None]]))
+    dist = dijkstra(graph, indices=n)
+    return float(np.min(dist[ng] + dg))
+
+
+def _through(mr: MapRoadmap, start, goal, nodes) -> float:
+    """The length of start -> the roadmap nodes -> goal."""
+    return path_cost(mr.domain, np.vstack([start[None], mr.vertices[nodes], goal[None]]))
 
 
 def test_coarse_levels_thin_open_space_only():
@@ -80,13 +80,25 @@ def test_map_roadmap_paths_are_valid_and_near_the_grid_optimum():
         assert path_cost(d, path) <= 1.05 * grid_shortest_path(d, s, g).cost
 
 
-def test_query_equals_a_full_dijkstra_and_the_pool_keeps_no_state():
+def test_query_finds_a_full_dijkstras_optimum_and_the_pool_keeps_no_state():
     d = mg.maze(96, corridor=3, wall=1, seed=2, resolution=0.1).domain(robot_radius=0.1)
     mr = MapRoadmap(d)
     queries = _queries(d, 10, seed=3)
     first = [mr.shortest_path(s, g) for s, g in queries]
+    searched = 0
     for (s, g), path in zip(queries, first):
-        assert np.allclose(path, _reference_path(mr, s, g))
+        joins = mr._joins(s, g)
+        assert np.allclose(path[0], s) and np.allclose(path[-1], g)
+        assert d.edges_valid(path[:-1], path[1:]).all()
+        if joins[0]:
+            assert len(path) == 2
+            continue
+        searched += 1
+        best = _reference_cost(mr, s, g, joins)
+        for method in ("astar", "dijkstra"):  # the compiled A* and the scipy fallback
+            assert _through(mr, s, g, mr._search(s, g, *joins[1], *joins[2], method=method)) == pytest.approx(best, rel=1e-9)
+        assert path_cost(d, path) <= best + 1e-9  # pruning only shortens
+    assert searched >= 5
     # again, in reverse order, and from 4 threads at once: the same paths
     assert all(np.array_equal(a, mr.shortest_path(s, g)) for (s, g), a in reversed(list(zip(queries, first))))
     out = {}
@@ -142,3 +154,28 @@ def test_coarse_levels_out_of_range_is_refused():
     for bad in (-1, 9):
         with pytest.raises(ValueError, match="coarse_levels must be in 0..8"):
             SkeletonConfig(coarse_levels=bad)
+
+
+def test_compiled_pruning_keeps_what_the_batched_rounds_keep():
+    """prune_path on an occupancy grid runs its rounds compiled (grid_kernels.prune_keep): the same
+    points as the numpy rounds with the domain's batched edge test, on roadmap paths and on random
+    walks (which leave the map and cross walls)."""
+    d = mg.maze(96, corridor=3, wall=1, seed=4, resolution=0.1).domain(robot_radius=0.1)
+    mr = MapRoadmap(d)
+    batched = lambda a, b: d.edges_valid(a, b)  # noqa: E731 - a test of its own: the numpy rounds
+    paths = []
+    for s, g in _queries(d, 12, seed=5):
+        direct, (ns, ds), (ng, dg) = mr._joins(s, g)
+        if not direct and len(ns) and len(ng):
+            nodes = mr._search(s, g, ns, ds, ng, dg)
+            if nodes is not None:
+                paths.append(np.vstack([s[None], mr.vertices[nodes], g[None]]))
+    rng = np.random.default_rng(6)
+    for _ in range(20):
+        paths.append(np.cumsum(rng.normal(0.0, 0.4, size=(int(rng.integers(3, 60)), 2)), axis=0) + 4.0)
+    assert len(paths) >= 25
+    for path in paths:
+        for rounds in (1, 3, 64):
+            compiled = prune_path(d, path, max_rounds=rounds)
+            assert np.array_equal(compiled, prune_path(d, path, max_rounds=rounds, edges_valid=batched))
+    assert sum(len(prune_path(d, p)) < len(p) for p in paths) >= 10  # the rounds did drop points
