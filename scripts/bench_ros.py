@@ -13,6 +13,15 @@ warm case; queries during the background build are answered by the sampled roadm
 the CPU with the build, so the time from publishing to the map roadmap is reported apart. Node parameters: config/planner.yaml (sampler lego -> Halton fallback until a
 model exists, 500 samples, robot radius 0.2 m, shortcut, roadmap markers published unless
 --no-roadmap). Results: a table on stdout and bench_out/bench_ros.json.
+
+Clients (--client): ``python`` (rclpy, lego_planner_ros.client.ClientSession: its round trip includes
+converting the reply to Python messages, ~15 us per pose) and ``c``, the compiled client of
+scripts/rcl_client (rcl C API, as a Nav2 / rclcpp client sees the round trip; built here into
+bench_out/rcl_client, timed inside the C program). ``both`` (the default when the C client builds;
+otherwise python alone, and the bench says so) sends every query to both, alternating which goes
+first, and checks that the two replies to a query agree on error code and pose count. Both
+clients exist for the whole run, so with rmw_fastrtps each receives the other's replies too (every
+client of a service gets every reply and drops the ones not its own).
 """
 from __future__ import annotations
 
@@ -82,10 +91,35 @@ def wait_log(path, pattern, count, timeout):
     raise TimeoutError(f"{pattern!r} not in the node log after {timeout} s")
 
 
+def summary(values) -> dict:
+    a = np.asarray(values, dtype=float)
+    return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)), "max": float(a.max())}
+
+
+def choose_clients(wanted: str | None, build_dir: Path) -> tuple[list[str], Path | None, str]:
+    """The clients to run, the C client's binary (None when it does not run) and a note saying why.
+    An explicit ``c`` / ``both`` that cannot be built raises CompiledClientUnavailable."""
+    from rcl_client.compiled_client import CompiledClientUnavailable, build_client
+
+    if wanted == "python":
+        return ["python"], None, "python client only (--client python)"
+    try:
+        binary = build_client(build_dir)
+    except CompiledClientUnavailable as e:
+        if wanted is not None:
+            raise
+        return ["python"], None, f"python client only: the C client did not build ({e})"
+    if wanted == "c":
+        return ["c"], binary, "C client only (--client c)"
+    return ["python", "c"], binary, "python and C clients, alternating per query"
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--requests", type=int, default=200, help="measured requests per map")
     ap.add_argument("--warmup", type=int, default=5)
+    ap.add_argument("--client", choices=["python", "c", "both"], default=None,
+                    help="which client measures (default: both when the C client builds, else python)")
     ap.add_argument("--no-roadmap", action="store_true", help="publish_roadmap:=false")
     ap.add_argument("--no-wait-roadmap", action="store_true",
                     help="measure right after the map is accepted, while its map roadmap may still be building")
@@ -93,14 +127,28 @@ def main(argv=None) -> int:
     ap.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                     help="extra node parameter, e.g. --set path_resolution:=0.1 (repeatable)")
     ap.add_argument("--out", type=Path, default=ROOT / "bench_out" / "bench_ros.json")
+    ap.add_argument("--build-dir", type=Path, default=ROOT / "bench_out" / "rcl_client",
+                    help="where the C client is compiled")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
+    if args.requests < 1 or args.warmup < 0:
+        ap.error("--requests must be >= 1 and --warmup >= 0")
 
     os.environ.setdefault("HOME", tempfile.gettempdir())
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     os.environ.setdefault("ROS_DOMAIN_ID", str(os.getpid() % 100 + 1))
     os.environ.setdefault("ROS_LOG_DIR", tempfile.mkdtemp(prefix="lego-bench-roslog-"))
     os.environ["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    from rcl_client.compiled_client import CompiledClient, CompiledClientUnavailable
+
+    try:
+        clients, binary, note = choose_clients(args.client, args.build_dir)
+    except CompiledClientUnavailable as e:
+        print(f"bench_ros: --client {args.client}: the C client cannot be built: {e}", file=sys.stderr)
+        return 2
+    print(f"clients: {note}", flush=True)
 
     from lego_core.domains.map_files import load_map_yaml
     from lego_core.errors import ErrorCode
@@ -114,19 +162,39 @@ def main(argv=None) -> int:
     maps = [("tb3_sandbox 384x384", tb3.data, tb3.resolution, tb3.origin),
             (f"depot {depot.data.shape[1]}x{depot.data.shape[0]}", depot.data, depot.resolution, depot.origin),
             ("warehouse 2000x2000", warehouse_map(2000, args.seed), 0.05, (0.0, 0.0, 0.0))]
-    log = Path(tempfile.mkdtemp(prefix="lego-bench-")) / "node.log"
+    tmp = Path(tempfile.mkdtemp(prefix="lego-bench-"))
+    log = tmp / "node.log"
     params = {"publish_roadmap": not args.no_roadmap}
     for kv in args.set:
         k, _, v = kv.replace(":=", "=").partition("=")
         params[k.strip()] = v.strip()
     proc = start_node(args.params_file, params=params, log_path=log)
     report = {"params_file": str(args.params_file), "overrides": {k: str(v) for k, v in params.items()},
-              "publish_roadmap": not args.no_roadmap,
-              "requests": args.requests, "cpu_count": os.cpu_count(), "maps": []}
+              "publish_roadmap": not args.no_roadmap, "clients": clients, "clients_note": note,
+              "requests": args.requests, "cpu_count": os.cpu_count(), "load_average_start": os.getloadavg(),
+              "maps": []}
+    mismatched = 0
+    c_client = None
     try:
         with ClientSession("lego_bench_client") as cs:
             client = cs.create_client(PlanPath, "plan_path")
-            cs.wait_for_service(client, 30.0)
+            cs.wait_for_service(client, 60.0)
+            if binary is not None:
+                c_client = CompiledClient(binary, wait=60.0, node_name="lego_bench_rcl_client",
+                                          log_path=tmp / "rcl_client.log")
+
+            def ask(name, s, g):
+                """(round trip s, error code, poses, planning s) of one query by client ``name``."""
+                if name == "c":
+                    r = c_client.call(s, g)
+                    return r.round_trip_s, r.error_code, r.poses, r.planning_time_s
+                req = PlanPath.Request()
+                req.start, req.goal, req.use_start = pose(*s), pose(*g), True
+                t = time.perf_counter()
+                resp = cs.call(client, req, timeout=60.0)
+                dt = time.perf_counter() - t
+                return dt, resp.error_code, len(resp.path.poses), resp.planning_time.sec + resp.planning_time.nanosec * 1e-9
+
             for k, (name, data, res, origin) in enumerate(maps):
                 t0 = time.monotonic()
                 cs.publish_map(map_to_msg(data, res, origin))
@@ -138,39 +206,52 @@ def main(argv=None) -> int:
                     roadmap_ready = time.monotonic() - t0
                 pairs = pick_queries(data, res, origin, 0.2, args.requests + args.warmup,
                                      args.seed + k)
-                rtt, plan_t, codes = [], [], {}
+                got = {c: [] for c in clients}  # per client: (rtt s, code, poses, planning s) per measured query
                 for i, (s, g) in enumerate(pairs):
-                    req = PlanPath.Request()
-                    req.start, req.goal, req.use_start = pose(*s), pose(*g), True
-                    t = time.perf_counter()
-                    resp = cs.call(client, req, timeout=60.0)
-                    dt = time.perf_counter() - t
-                    if i < args.warmup:
-                        continue
-                    rtt.append(dt)
-                    plan_t.append(resp.planning_time.sec + resp.planning_time.nanosec * 1e-9)
-                    codes[ErrorCode(resp.error_code).name] = codes.get(ErrorCode(resp.error_code).name, 0) + 1
-                rtt_ms, plan_ms = np.array(rtt) * 1e3, np.array(plan_t) * 1e3
+                    for c in (clients if i % 2 == 0 else clients[::-1]):
+                        answer = ask(c, s, g)
+                        if i >= args.warmup:
+                            got[c].append(answer)
                 row = {"map": name, "cells": int(data.size), "map_publish_to_ready_s": round(map_ready, 3),
-                       "map_publish_to_map_roadmap_s": roadmap_ready and round(roadmap_ready, 3),
-                       "round_trip_ms": {"median": float(np.median(rtt_ms)), "p95": float(np.percentile(rtt_ms, 95)),
-                                         "max": float(rtt_ms.max())},
-                       "planning_ms": {"median": float(np.median(plan_ms)), "p95": float(np.percentile(plan_ms, 95))},
-                       "codes": codes}
+                       "map_publish_to_map_roadmap_s": roadmap_ready and round(roadmap_ready, 3), "clients": {}}
+                for c, answers in got.items():
+                    rtt, codes_, poses, plan_t = zip(*answers)
+                    codes = {}
+                    for code in codes_:
+                        codes[ErrorCode(code).name] = codes.get(ErrorCode(code).name, 0) + 1
+                    row["clients"][c] = {"round_trip_ms": summary(np.array(rtt) * 1e3),
+                                         "planning_ms": summary(np.array(plan_t) * 1e3),
+                                         "poses": summary(poses), "codes": codes}
+                if len(clients) == 2:
+                    diff = [{"query": i, "python": a[1:3], "c": b[1:3]}
+                            for i, (a, b) in enumerate(zip(got["python"], got["c"])) if a[1:3] != b[1:3]]
+                    row["replies_compared"] = len(got["c"])
+                    row["mismatches"] = diff
+                    mismatched += len(diff)
                 report["maps"].append(row)
-                print(f"{name:22s} round trip median {row['round_trip_ms']['median']:7.1f} ms  "
-                      f"p95 {row['round_trip_ms']['p95']:7.1f} ms  max {row['round_trip_ms']['max']:7.1f} ms | "
-                      f"planning median {row['planning_ms']['median']:6.1f} ms p95 {row['planning_ms']['p95']:6.1f} ms"
-                      f" | map ready {map_ready:.2f} s"
+                for c, r in row["clients"].items():
+                    rt, pl = r["round_trip_ms"], r["planning_ms"]
+                    print(f"{name:22s} {c:6s} round trip median {rt['median']:7.1f} ms  p95 {rt['p95']:7.1f} ms  "
+                          f"max {rt['max']:7.1f} ms | planning median {pl['median']:6.1f} ms p95 {pl['p95']:6.1f} ms"
+                          f" | poses median {r['poses']['median']:.0f} | {r['codes']}", flush=True)
+                print(f"{name:22s} map ready {map_ready:.2f} s"
                       + (f", map roadmap {roadmap_ready:.2f} s" if roadmap_ready is not None else "")
-                      + f" | {codes}", flush=True)
+                      + (f" | replies agree (code, poses): {row['replies_compared'] - len(row['mismatches'])}"
+                         f"/{row['replies_compared']}" if "mismatches" in row else ""), flush=True)
     finally:
+        c_rc = c_client.close() if c_client is not None else None
         rc = stop_node(proc, signal.SIGINT)
     report["node_exit_code"] = rc
+    report["c_client_exit_code"] = c_rc
+    report["load_average_end"] = os.getloadavg()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(report, indent=2))
-    print(f"node exit code {rc}; wrote {args.out}")
-    return 0 if rc == 0 else 1
+    print(f"node exit code {rc}" + (f", C client exit code {c_rc}" if c_rc is not None else "")
+          + f"; load average {report['load_average_start'][0]:.2f} -> {report['load_average_end'][0]:.2f};"
+          f" wrote {args.out}")
+    if mismatched:
+        print(f"bench_ros: {mismatched} queries got a different (code, poses) from the two clients", file=sys.stderr)
+    return 0 if rc == 0 and c_rc in (None, 0) and not mismatched else 1
 
 
 if __name__ == "__main__":
