@@ -98,14 +98,15 @@ def summary(values) -> dict:
 
 def choose_clients(wanted: str | None, build_dir: Path) -> tuple[list[str], Path | None, str]:
     """The clients to run, the C client's binary (None when it does not run) and a note saying why.
-    An explicit ``c`` / ``both`` that cannot be built raises CompiledClientUnavailable."""
-    from rcl_client.compiled_client import CompiledClientUnavailable, build_client
+    An explicit ``c`` / ``both`` that cannot be built raises CompiledClientUnavailable /
+    CompiledClientBuildFailed."""
+    from rcl_client.compiled_client import CompiledClientBuildFailed, CompiledClientUnavailable, build_client
 
     if wanted == "python":
         return ["python"], None, "python client only (--client python)"
     try:
         binary = build_client(build_dir)
-    except CompiledClientUnavailable as e:
+    except (CompiledClientUnavailable, CompiledClientBuildFailed) as e:
         if wanted is not None:
             raise
         return ["python"], None, f"python client only: the C client did not build ({e})"
@@ -141,11 +142,11 @@ def main(argv=None) -> int:
     os.environ["RCUTILS_LOGGING_BUFFERED_STREAM"] = "0"
 
     sys.path.insert(0, str(ROOT / "scripts"))
-    from rcl_client.compiled_client import CompiledClient, CompiledClientUnavailable
+    from rcl_client.compiled_client import CompiledClient, CompiledClientBuildFailed, CompiledClientUnavailable
 
     try:
         clients, binary, note = choose_clients(args.client, args.build_dir)
-    except CompiledClientUnavailable as e:
+    except (CompiledClientUnavailable, CompiledClientBuildFailed) as e:
         print(f"bench_ros: --client {args.client}: the C client cannot be built: {e}", file=sys.stderr)
         return 2
     print(f"clients: {note}", flush=True)

@@ -7,7 +7,8 @@ libraries of this Python's prefix (the venv: ``include/<package>/``, ``lib/``; l
 C typesupport comes from scripts/build_msgs.sh) into ``out_dir`` (bench_out/rcl_client by
 default; nothing compiled is committed) and returns the binary; it rebuilds only when the source
 or the command changed. ``CompiledClientUnavailable`` says what is missing (gcc, a header, a
-library) when it cannot be built. ``CompiledClient`` runs the binary as a coprocess: one query
+library) when it cannot be built, ``CompiledClientBuildFailed`` has gcc's output when compiling
+fails. ``CompiledClient`` runs the binary as a coprocess: one query
 written to its stdin, its reply line read back, so a benchmark can interleave its requests with
 a Python client's; the round trip is timed inside the C program (CLOCK_MONOTONIC around
 ``rcl_send_request`` .. ``rcl_take_response``), the pipe is outside it.
@@ -50,7 +51,12 @@ LIBRARIES = ("rcl", "rcutils", "rmw", "rosidl_runtime_c",
 
 
 class CompiledClientUnavailable(RuntimeError):
-    """The C client cannot be built here; the message says what is missing."""
+    """The C client cannot be built here: a compiler, a ROS header or a library is missing (the
+    message says which)."""
+
+
+class CompiledClientBuildFailed(RuntimeError):
+    """Everything needed was there, but compiling or linking failed (the message has gcc's output)."""
 
 
 def ros_prefix() -> Path:
@@ -102,6 +108,8 @@ def build_client(out_dir: Path = DEFAULT_OUT, prefix: Path | None = None) -> Pat
     cc = os.environ.get("CC") or shutil.which("gcc") or shutil.which("cc")
     if not cc:
         raise CompiledClientUnavailable("no C compiler: neither gcc nor cc is on PATH (and CC is not set)")
+    if not shutil.which(cc):
+        raise CompiledClientUnavailable(f"the C compiler CC={cc} is not found")
     missing = [h for h in REQUIRED_HEADERS if not (prefix / "include" / h).is_file()]
     if missing:
         raise CompiledClientUnavailable(
@@ -120,7 +128,7 @@ def build_client(out_dir: Path = DEFAULT_OUT, prefix: Path | None = None) -> Pat
         return binary
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise CompiledClientUnavailable(f"compiling {SOURCE.name} failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
+        raise CompiledClientBuildFailed(f"compiling {SOURCE.name} failed ({' '.join(cmd)}):\n{proc.stderr[-4000:]}")
     stamp.write_text(digest)
     return binary
 
@@ -226,8 +234,8 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
     try:
         print(build_client(args.out))
-    except CompiledClientUnavailable as e:
-        print(f"compiled client unavailable: {e}", file=sys.stderr)
+    except (CompiledClientUnavailable, CompiledClientBuildFailed) as e:
+        print(f"compiled client not built: {e}", file=sys.stderr)
         return 1
     return 0
 

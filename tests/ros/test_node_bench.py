@@ -1,6 +1,9 @@
 """The plan_path round-trip benchmark (scripts/bench_ros.py) with issue 11's targets, for an idle
 machine: warm round-trip median <= 5 ms on the 384 x 384 and 600 x 300 maps, <= 20 ms on the
-2000 x 2000 one, every query answered. Slow, so on demand: scripts/test.sh -m slow."""
+2000 x 2000 one, every query answered. The targets are checked on the compiled (rcl) client's round
+trip, as a Nav2 (rclcpp) client sees it, when it builds; otherwise on the Python client's. Every
+query both clients asked must have got the same code and pose count from both. Slow, so on demand:
+scripts/test.sh -m slow."""
 import json
 import subprocess
 import sys
@@ -22,7 +25,10 @@ def test_plan_path_round_trip_targets(tmp_path):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     report = json.loads(out.read_text())
     assert [row["map"].split()[0] for row in report["maps"]] == list(TARGETS)
+    measured = "c" if "c" in report["clients"] else "python"
     for row in report["maps"]:
-        assert row["codes"].get("NONE", 0) >= 98, row
-        assert row["round_trip_ms"]["median"] <= TARGETS[row["map"].split()[0]], row
+        for name, client in row["clients"].items():
+            assert client["codes"].get("NONE", 0) >= 98, (name, row)
+        assert row.get("mismatches", []) == [], row
+        assert row["clients"][measured]["round_trip_ms"]["median"] <= TARGETS[row["map"].split()[0]], (measured, row)
     assert report["node_exit_code"] == 0
