@@ -7,8 +7,11 @@
 Maps: the bundled TurtleBot3 sandbox (384 x 384 cells, 0.05 m), Nav2's depot (600 x 300) and a generated 2000 x 2000 warehouse
 (100 m x 100 m at 0.05 m: rack rows with 2.6 m aisles, cross aisles, pillars). Queries: random pairs of
 free cells in the largest free component of the inflated map (seeded), so every query has a path.
-One request at a time; the round trip is measured around ``call_async`` .. result, after a few
-warm-up requests, and (unless --no-wait-roadmap) after the node logged its map roadmap ready: the
+One request at a time, each after --pause s (0.1) of quiet, so that every request finds the node
+idle (its publisher worker publishes a query's plan and markers after the reply; without the pause
+a client that asks again at once, as the C client does, shares the CPU with that); the round trip
+is measured around ``call_async`` .. result (Python) or inside the C client, after a few warm-up
+requests, and (unless --no-wait-roadmap) after the node logged its map roadmap ready: the
 warm case; queries during the background build are answered by the sampled roadmap and share
 the CPU with the build, so the time from publishing to the map roadmap is reported apart. Node parameters: config/planner.yaml (sampler lego -> Halton fallback until a
 model exists, 500 samples, robot radius 0.2 m, shortcut, roadmap markers published unless
@@ -22,6 +25,12 @@ otherwise python alone, and the bench says so) sends every query to both, altern
 first, and checks that the two replies to a query agree on error code and pose count. Both
 clients exist for the whole run, so with rmw_fastrtps each receives the other's replies too (every
 client of a service gets every reply and drops the ones not its own).
+
+CPU, per query (robust to the load of a shared machine, unlike the wall-clock round trip): the
+client's process CPU time over its round trip (``time.process_time`` / the C client's
+CLOCK_PROCESS_CPUTIME_ID: all threads, DDS included), and the node's (its threads' schedstat) from
+the request to the next request: the query's whole cost in the node, publishing included, plus the
+idle CPU of the pause (``node_idle_cpu_ms_per_s`` in the JSON).
 """
 from __future__ import annotations
 
@@ -91,6 +100,18 @@ def wait_log(path, pattern, count, timeout):
     raise TimeoutError(f"{pattern!r} not in the node log after {timeout} s")
 
 
+def process_cpu_s(pid: int) -> float:
+    """CPU seconds the live threads of process ``pid`` have run (/proc/<pid>/task/*/schedstat, ns
+    resolution; /proc/<pid>/stat counts in 10 ms ticks)."""
+    total = 0
+    for stat in Path(f"/proc/{pid}/task").glob("*/schedstat"):
+        try:
+            total += int(stat.read_text().split()[0])
+        except (OSError, ValueError, IndexError):  # a thread that ended meanwhile
+            pass
+    return total * 1e-9
+
+
 def summary(values) -> dict:
     a = np.asarray(values, dtype=float)
     return {"median": float(np.median(a)), "p95": float(np.percentile(a, 95)), "max": float(a.max())}
@@ -121,6 +142,9 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--client", choices=["python", "c", "both"], default=None,
                     help="which client measures (default: both when the C client builds, else python)")
+    ap.add_argument("--pause", type=float, default=0.1,
+                    help="seconds of quiet before each request, so every request finds the node idle (its "
+                         "publisher worker publishes the previous query's plan and markers after the reply)")
     ap.add_argument("--no-roadmap", action="store_true", help="publish_roadmap:=false")
     ap.add_argument("--no-wait-roadmap", action="store_true",
                     help="measure right after the map is accepted, while its map roadmap may still be building")
@@ -132,8 +156,8 @@ def main(argv=None) -> int:
                     help="where the C client is compiled")
     ap.add_argument("--seed", type=int, default=0)
     args = ap.parse_args(argv)
-    if args.requests < 1 or args.warmup < 0:
-        ap.error("--requests must be >= 1 and --warmup >= 0")
+    if args.requests < 1 or args.warmup < 0 or not args.pause >= 0:
+        ap.error("--requests must be >= 1, --warmup and --pause >= 0")
 
     os.environ.setdefault("HOME", tempfile.gettempdir())
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
@@ -171,7 +195,7 @@ def main(argv=None) -> int:
         params[k.strip()] = v.strip()
     proc = start_node(args.params_file, params=params, log_path=log)
     report = {"params_file": str(args.params_file), "overrides": {k: str(v) for k, v in params.items()},
-              "publish_roadmap": not args.no_roadmap, "clients": clients, "clients_note": note,
+              "publish_roadmap": not args.no_roadmap, "clients": clients, "clients_note": note, "pause_s": args.pause,
               "requests": args.requests, "cpu_count": os.cpu_count(), "load_average_start": os.getloadavg(),
               "maps": []}
     mismatched = 0
@@ -185,16 +209,23 @@ def main(argv=None) -> int:
                                           log_path=tmp / "rcl_client.log")
 
             def ask(name, s, g):
-                """(round trip s, error code, poses, planning s) of one query by client ``name``."""
+                """(round trip s, error code, poses, planning s, client CPU s) of one query by client ``name``."""
                 if name == "c":
                     r = c_client.call(s, g)
-                    return r.round_trip_s, r.error_code, r.poses, r.planning_time_s
+                    return r.round_trip_s, r.error_code, r.poses, r.planning_time_s, r.client_cpu_s
                 req = PlanPath.Request()
                 req.start, req.goal, req.use_start = pose(*s), pose(*g), True
+                c = time.process_time()
                 t = time.perf_counter()
                 resp = cs.call(client, req, timeout=60.0)
                 dt = time.perf_counter() - t
-                return dt, resp.error_code, len(resp.path.poses), resp.planning_time.sec + resp.planning_time.nanosec * 1e-9
+                return (dt, resp.error_code, len(resp.path.poses),
+                        resp.planning_time.sec + resp.planning_time.nanosec * 1e-9, time.process_time() - c)
+
+            cpu0, t_idle = process_cpu_s(proc.pid), time.monotonic()
+            time.sleep(1.0)
+            report["node_idle_cpu_ms_per_s"] = round((process_cpu_s(proc.pid) - cpu0) * 1e3
+                                                     / (time.monotonic() - t_idle), 3)
 
             for k, (name, data, res, origin) in enumerate(maps):
                 t0 = time.monotonic()
@@ -207,21 +238,32 @@ def main(argv=None) -> int:
                     roadmap_ready = time.monotonic() - t0
                 pairs = pick_queries(data, res, origin, 0.2, args.requests + args.warmup,
                                      args.seed + k)
-                got = {c: [] for c in clients}  # per client: (rtt s, code, poses, planning s) per measured query
+                # per client, per measured query: (rtt s, code, poses, planning s, client CPU s, node CPU s);
+                # the node's CPU of a query is from its request to the next one (its publisher worker's
+                # plan and markers, after the reply, included; and the pause's idle CPU)
+                got = {c: [] for c in clients}
+                last = None  # (client, answer) of the previous request, whose node CPU is still open
                 for i, (s, g) in enumerate(pairs):
                     for c in (clients if i % 2 == 0 else clients[::-1]):
+                        time.sleep(args.pause)
+                        node_cpu = process_cpu_s(proc.pid)
+                        if last is not None:
+                            last[0].append(last[1] + (node_cpu - last[2],))
                         answer = ask(c, s, g)
-                        if i >= args.warmup:
-                            got[c].append(answer)
+                        last = (got[c], answer, node_cpu) if i >= args.warmup else None
+                time.sleep(args.pause)
+                last[0].append(last[1] + (process_cpu_s(proc.pid) - last[2],))
                 row = {"map": name, "cells": int(data.size), "map_publish_to_ready_s": round(map_ready, 3),
                        "map_publish_to_map_roadmap_s": roadmap_ready and round(roadmap_ready, 3), "clients": {}}
                 for c, answers in got.items():
-                    rtt, codes_, poses, plan_t = zip(*answers)
+                    rtt, codes_, poses, plan_t, client_cpu, node_cpu = zip(*answers)
                     codes = {}
                     for code in codes_:
                         codes[ErrorCode(code).name] = codes.get(ErrorCode(code).name, 0) + 1
                     row["clients"][c] = {"round_trip_ms": summary(np.array(rtt) * 1e3),
                                          "planning_ms": summary(np.array(plan_t) * 1e3),
+                                         "client_cpu_ms": summary(np.array(client_cpu) * 1e3),
+                                         "node_cpu_ms": summary(np.array(node_cpu) * 1e3),
                                          "poses": summary(poses), "codes": codes}
                 if len(clients) == 2:
                     diff = [{"query": i, "python": a[1:3], "c": b[1:3]}
@@ -234,6 +276,7 @@ def main(argv=None) -> int:
                     rt, pl = r["round_trip_ms"], r["planning_ms"]
                     print(f"{name:22s} {c:6s} round trip median {rt['median']:7.1f} ms  p95 {rt['p95']:7.1f} ms  "
                           f"max {rt['max']:7.1f} ms | planning median {pl['median']:6.1f} ms p95 {pl['p95']:6.1f} ms"
+                          f" | CPU median client {r['client_cpu_ms']['median']:5.1f} node {r['node_cpu_ms']['median']:5.1f} ms"
                           f" | poses median {r['poses']['median']:.0f} | {r['codes']}", flush=True)
                 print(f"{name:22s} map ready {map_ready:.2f} s"
                       + (f", map roadmap {roadmap_ready:.2f} s" if roadmap_ready is not None else "")

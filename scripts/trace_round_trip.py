@@ -36,7 +36,9 @@ Results: a table of medians / p95 per phase and bench_out/trace_round_trip.json.
 
 times the message work alone, in this process: ``path_to_msg`` of a straight path with that many
 poses, ``serialize_message`` of a PlanPath response carrying it (the node's Python -> C conversion
-and CDR) and ``deserialize_message`` (a Python client's conversion), median of 30.
+and CDR) and ``deserialize_message`` (a Python client's conversion), median of 30, wall clock and
+CPU time; it prints ROS_PYTHON_CHECK_FIELDS (the generated message classes' field checks: off
+unless it is "1").
 """
 from __future__ import annotations
 
@@ -205,7 +207,8 @@ def node_main(argv: list[str]) -> int:
 
 
 def message_costs(pose_counts: list[int], repeats: int = 30) -> None:
-    """Median ms of building, serializing and deserializing PlanPath responses of n poses."""
+    """Median ms of building, serializing and deserializing PlanPath responses of n poses, wall clock
+    and this process's CPU time (on a shared machine the CPU figure is the one to compare)."""
     from rclpy.serialization import deserialize_message, serialize_message
 
     from lego_planner_msgs.srv import PlanPath
@@ -214,22 +217,26 @@ def message_costs(pose_counts: list[int], repeats: int = 30) -> None:
 
     header = Header(frame_id="map")
     path = np.array([[0.0, 0.0], [30.0, 0.0], [30.0, 30.0]])
+    print(f"ROS_PYTHON_CHECK_FIELDS={os.environ.get('ROS_PYTHON_CHECK_FIELDS', '(unset)')}")
     for n in pose_counts:
         spacing = 60.0 / max(n - 1, 1)
         resp = PlanPath.Response()
         t = {"build": [], "serialize": [], "deserialize": []}
+        cpu = {k: [] for k in t}
         for _ in range(repeats):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             resp.path = path_to_msg(path, header, spacing, 0.0)
-            t1 = time.perf_counter()
+            c1, t1 = time.process_time(), time.perf_counter()
             data = serialize_message(resp)
-            t2 = time.perf_counter()
+            c2, t2 = time.process_time(), time.perf_counter()
             deserialize_message(data, PlanPath.Response)
-            t3 = time.perf_counter()
-            for k, v in zip(t, (t1 - t0, t2 - t1, t3 - t2)):
+            c3, t3 = time.process_time(), time.perf_counter()
+            for k, v, c in zip(t, (t1 - t0, t2 - t1, t3 - t2), (c1 - c0, c2 - c1, c3 - c2)):
                 t[k].append(v * 1e3)
+                cpu[k].append(c * 1e3)
         print(f"{len(resp.path.poses):5d} poses, {len(data)} bytes: "
-              + ", ".join(f"{k} {np.median(v):.2f} ms" for k, v in t.items()), flush=True)
+              + ", ".join(f"{k} {np.median(v):.2f} ms (CPU {np.median(cpu[k]):.2f})" for k, v in t.items()),
+              flush=True)
     print(f"load average {os.getloadavg()}")
 
 

@@ -141,6 +141,7 @@ class Reply:
     error_code: int
     poses: int
     planning_time_s: float
+    client_cpu_s: float  # the C process's CPU time (all threads) during the round trip
 
 
 class CompiledClient:
@@ -199,10 +200,10 @@ class CompiledClient:
         fields = line.split()
         if fields[:1] == ["timeout"]:
             raise TimeoutError(f"no reply from plan_path within {self.timeout} s (compiled client)")
-        if fields[:1] != ["reply"] or len(fields) != 6:
+        if fields[:1] != ["reply"] or len(fields) != 7:
             raise RuntimeError(f"plan_path_client: unexpected output {line!r} (exit code {self.proc.poll()})")
-        index, rtt_ns, code, poses, plan_ns = map(int, fields[1:])
-        return Reply(index, rtt_ns * 1e-9, code, poses, plan_ns * 1e-9)
+        index, rtt_ns, code, poses, plan_ns, cpu_ns = map(int, fields[1:])
+        return Reply(index, rtt_ns * 1e-9, code, poses, plan_ns * 1e-9, cpu_ns * 1e-9)
 
     def close(self, timeout: float = 10.0) -> int:
         """End the input, wait for the exit (terminate after ``timeout`` s); the exit code."""

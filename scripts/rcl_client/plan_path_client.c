@@ -14,13 +14,14 @@
 // reply before reading the next line. Per query one line, flushed at once, on stdout (and in
 // --out FILE):
 //
-//   reply <index> <round_trip_ns> <error_code> <poses> <planning_time_ns>
+//   reply <index> <round_trip_ns> <error_code> <poses> <planning_time_ns> <client_cpu_ns>
 //   timeout <index> <waited_ns>
 //
 // round_trip_ns is CLOCK_MONOTONIC from just before rcl_send_request to just after the
 // rcl_take_response that returned this request's reply (rcl_wait on the client in between), so it
 // includes the reply's deserialization into the C message, as an rclcpp client's would; building
-// the request is outside it. A reply whose sequence number is not one of this query's requests (a
+// the request is outside it. client_cpu_ns is this process's CPU time (all threads: the DDS
+// receive threads too, CLOCK_PROCESS_CPUTIME_ID) over the same span. A reply whose sequence number is not one of this query's requests (a
 // late reply to an earlier, resent or timed-out request) is taken and dropped.
 //
 // Response QoS: reliable, volatile, keep last --depth (1000). With rmw_fastrtps every client of a
@@ -75,6 +76,13 @@ static int64_t now_ns(void)
 {
   struct timespec ts;
   clock_gettime(CLOCK_MONOTONIC, &ts);
+  return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
+}
+
+static int64_t cpu_ns(void)
+{
+  struct timespec ts;
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
   return (int64_t)ts.tv_sec * 1000000000LL + ts.tv_nsec;
 }
 
@@ -234,7 +242,8 @@ typedef struct
 // Returns 0 with *got set (false on timeout), or an exit code.
 static int round_trip(
   ros_t * r, const options_t * o, const lego_planner_msgs__srv__PlanPath_Request * req,
-  lego_planner_msgs__srv__PlanPath_Response * resp, bool * got, int64_t * elapsed_ns)
+  lego_planner_msgs__srv__PlanPath_Response * resp, bool * got, int64_t * elapsed_ns,
+  int64_t * cpu_used_ns)
 {
   int64_t seqs[MAX_SENDS];
   int nseq = 0;
@@ -242,6 +251,7 @@ static int round_trip(
   int64_t resend_ns = (int64_t)(o->resend_after_s * 1e9);
   *got = false;
 
+  const int64_t c0 = cpu_ns();
   const int64_t t0 = now_ns();
   rcl_ret_t ret = rcl_send_request(&r->client, req, &seqs[nseq]);
   if (ret != RCL_RET_OK) {
@@ -254,6 +264,7 @@ static int round_trip(
     int64_t now = now_ns();
     if (now >= end) {
       *elapsed_ns = now - t0;
+      *cpu_used_ns = cpu_ns() - c0;
       return 0;
     }
     if (now >= next_send && nseq < MAX_SENDS) {
@@ -296,6 +307,7 @@ static int round_trip(
       for (int i = 0; i < nseq; ++i) {
         if (info.request_id.sequence_number == seqs[i]) {
           *elapsed_ns = now_ns() - t0;
+          *cpu_used_ns = cpu_ns() - c0;
           *got = true;
           return 0;
         }
@@ -411,16 +423,16 @@ int main(int argc, char ** argv)
       break;
     }
     bool got = false;
-    int64_t elapsed = 0;
-    rc = round_trip(&r, &o, &req, &resp, &got, &elapsed);
+    int64_t elapsed = 0, cpu_used = 0;
+    rc = round_trip(&r, &o, &req, &resp, &got, &elapsed, &cpu_used);
     if (rc != 0) {
       break;
     }
     if (got) {
       int64_t planning_ns = (int64_t)resp.planning_time.sec * 1000000000LL +
         resp.planning_time.nanosec;
-      snprintf(line, sizeof(line), "reply %ld %" PRId64 " %u %zu %" PRId64 "\n", index, elapsed,
-        (unsigned)resp.error_code, resp.path.poses.size, planning_ns);
+      snprintf(line, sizeof(line), "reply %ld %" PRId64 " %u %zu %" PRId64 " %" PRId64 "\n", index,
+        elapsed, (unsigned)resp.error_code, resp.path.poses.size, planning_ns, cpu_used);
     } else {
       any_timeout = true;
       snprintf(line, sizeof(line), "timeout %ld %" PRId64 "\n", index, elapsed);

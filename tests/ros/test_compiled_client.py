@@ -86,6 +86,7 @@ def test_compiled_client_gets_the_python_clients_replies(node, binary, tmp_path)
                 # a pose per map cell (Nav2's convention): at least the straight line's cells
                 assert r.poses >= math.dist(start, goal) / RES, r
                 assert 0.0 < r.planning_time_s < r.round_trip_s < 30.0, r
+                assert 0.0 < r.client_cpu_s < 2 * r.round_trip_s, r
             else:
                 assert r.poses == 0, r
             assert python_reply(session, client, start, goal) == (r.error_code, r.poses), (start, goal)
@@ -109,9 +110,10 @@ def test_compiled_client_batch_from_a_file(node, binary, tmp_path):
     assert proc.stdout.splitlines() == lines
     assert lines[0].startswith("ready ") and len(lines) == 3, lines
     for i, line in enumerate(lines[1:]):
-        kind, index, rtt_ns, code, poses, plan_ns = line.split()
+        kind, index, rtt_ns, code, poses, plan_ns, cpu_ns = line.split()
         assert (kind, int(index), int(code)) == ("reply", i, NONE), line
         assert int(poses) >= math.dist(LEFT, RIGHT) / RES and 0 < int(plan_ns) < int(rtt_ns), line
+        assert 0 < int(cpu_ns) < int(rtt_ns) * 2, line  # at most 2 cores busy for the whole round trip
 
 
 def test_compiled_client_rejects_a_malformed_query(node, binary):
