@@ -7,9 +7,9 @@
 Maps: the bundled TurtleBot3 sandbox (384 x 384 cells, 0.05 m), Nav2's depot (600 x 300) and a generated 2000 x 2000 warehouse
 (100 m x 100 m at 0.05 m: rack rows with 2.6 m aisles, cross aisles, pillars). Queries: random pairs of
 free cells in the largest free component of the inflated map (seeded), so every query has a path.
-One request at a time, each after --pause s (0.1) of quiet, so that every request finds the node
-idle (its publisher worker publishes a query's plan and markers after the reply; without the pause
-a client that asks again at once, as the C client does, shares the CPU with that); the round trip
+One request at a time, back to back (--pause S: S seconds of quiet before each request, so that it
+finds the node's publisher worker done with the previous query's plan and markers, which it
+publishes after the reply; docs/measurements.md, session 7, for what that changes); the round trip
 is measured around ``call_async`` .. result (Python) or inside the C client, after a few warm-up
 requests, and (unless --no-wait-roadmap) after the node logged its map roadmap ready: the
 warm case; queries during the background build are answered by the sampled roadmap and share
@@ -142,9 +142,9 @@ def main(argv=None) -> int:
     ap.add_argument("--warmup", type=int, default=5)
     ap.add_argument("--client", choices=["python", "c", "both"], default=None,
                     help="which client measures (default: both when the C client builds, else python)")
-    ap.add_argument("--pause", type=float, default=0.1,
-                    help="seconds of quiet before each request, so every request finds the node idle (its "
-                         "publisher worker publishes the previous query's plan and markers after the reply)")
+    ap.add_argument("--pause", type=float, default=0.0,
+                    help="seconds of quiet before each request (default 0: back to back), e.g. for the node's "
+                         "publisher worker to finish the previous query's plan and markers, published after the reply")
     ap.add_argument("--no-roadmap", action="store_true", help="publish_roadmap:=false")
     ap.add_argument("--no-wait-roadmap", action="store_true",
                     help="measure right after the map is accepted, while its map roadmap may still be building")
@@ -244,19 +244,19 @@ def main(argv=None) -> int:
                 got = {c: [] for c in clients}
                 last = None  # (client, answer) of the previous request, whose node CPU is still open
                 for i, (s, g) in enumerate(pairs):
-                    for c in (clients if i % 2 == 0 else clients[::-1]):
+                    for order, c in enumerate(clients if i % 2 == 0 else clients[::-1]):
                         time.sleep(args.pause)
                         node_cpu = process_cpu_s(proc.pid)
                         if last is not None:
                             last[0].append(last[1] + (node_cpu - last[2],))
-                        answer = ask(c, s, g)
+                        answer = ask(c, s, g) + (order,)
                         last = (got[c], answer, node_cpu) if i >= args.warmup else None
                 time.sleep(args.pause)
                 last[0].append(last[1] + (process_cpu_s(proc.pid) - last[2],))
                 row = {"map": name, "cells": int(data.size), "map_publish_to_ready_s": round(map_ready, 3),
                        "map_publish_to_map_roadmap_s": roadmap_ready and round(roadmap_ready, 3), "clients": {}}
                 for c, answers in got.items():
-                    rtt, codes_, poses, plan_t, client_cpu, node_cpu = zip(*answers)
+                    rtt, codes_, poses, plan_t, client_cpu, order, node_cpu = zip(*answers)
                     codes = {}
                     for code in codes_:
                         codes[ErrorCode(code).name] = codes.get(ErrorCode(code).name, 0) + 1
@@ -264,7 +264,10 @@ def main(argv=None) -> int:
                                          "planning_ms": summary(np.array(plan_t) * 1e3),
                                          "client_cpu_ms": summary(np.array(client_cpu) * 1e3),
                                          "node_cpu_ms": summary(np.array(node_cpu) * 1e3),
-                                         "poses": summary(poses), "codes": codes}
+                                         "poses": summary(poses), "codes": codes,
+                                         "per_query": {"round_trip_ms": [round(v * 1e3, 3) for v in rtt],
+                                                       "node_cpu_ms": [round(v * 1e3, 3) for v in node_cpu],
+                                                       "asked_first": [o == 0 for o in order]}}
                 if len(clients) == 2:
                     diff = [{"query": i, "python": a[1:3], "c": b[1:3]}
                             for i, (a, b) in enumerate(zip(got["python"], got["c"])) if a[1:3] != b[1:3]]
