@@ -238,9 +238,10 @@ def main(argv=None) -> int:
                     roadmap_ready = time.monotonic() - t0
                 pairs = pick_queries(data, res, origin, 0.2, args.requests + args.warmup,
                                      args.seed + k)
-                # per client, per measured query: (rtt s, code, poses, planning s, client CPU s, node CPU s);
-                # the node's CPU of a query is from its request to the next one (its publisher worker's
-                # plan and markers, after the reply, included; and the pause's idle CPU)
+                # per client, per measured query: (rtt s, code, poses, planning s, client CPU s, 0 if it asked
+                # first else 1, node CPU s); the node's CPU of a query is from its request to the next one:
+                # its publisher worker's plan and markers, after the reply, included when --pause gives it
+                # the time (back to back, part of them lands on the next request), and the idle CPU between
                 got = {c: [] for c in clients}
                 last = None  # (client, answer) of the previous request, whose node CPU is still open
                 for i, (s, g) in enumerate(pairs):
