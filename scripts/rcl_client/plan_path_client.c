@@ -267,7 +267,7 @@ static int round_trip(
       *cpu_used_ns = cpu_ns() - c0;
       return 0;
     }
-    if (now >= next_send && nseq < MAX_SENDS) {
+    if (now >= next_send) {
       ret = rcl_send_request(&r->client, req, &seqs[nseq]);
       if (ret != RCL_RET_OK) {
         return rcl_failed("rcl_send_request (resend)", ret);
@@ -276,9 +276,9 @@ static int round_trip(
       fprintf(stderr, "plan_path_client: no reply after %.1f s, request sent again\n",
         (now - t0) * 1e-9);
       resend_ns *= 2;
-      next_send = now + resend_ns;
+      next_send = nseq < MAX_SENDS ? now + resend_ns : INT64_MAX;
     }
-    int64_t wait_until = next_send < end ? next_send : end;
+    int64_t wait_until = next_send < end ? next_send : end;  // > now: both were checked above
     ret = rcl_wait_set_clear(&r->wait_set);
     if (ret != RCL_RET_OK) {
       return rcl_failed("rcl_wait_set_clear", ret);

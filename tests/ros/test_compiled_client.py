@@ -139,3 +139,62 @@ def test_build_says_what_is_missing(tmp_path, monkeypatch):
     monkeypatch.setenv("CC", "no-such-compiler-xyz")
     with pytest.raises(CompiledClientUnavailable, match="CC=no-such-compiler-xyz is not found"):
         build_client(tmp_path / "out")
+
+
+@pytest.fixture()
+def lossy_server():
+    """A PlanPath server in this process (service ``lossy_plan_path``) that drops the first
+    ``drop[0]`` replies (a reply lost in transport, as the client sees it) and answers the rest with
+    a two-pose path; its executor spins in a thread."""
+    import threading
+
+    from geometry_msgs.msg import PoseStamped
+    from lego_planner_msgs.srv import PlanPath
+
+    from lego_planner_ros.client import ClientSession
+
+    session = ClientSession("lossy_plan_path_server")
+    state = {"drop": 0, "requests": 0}
+
+    def on_plan(request, response):
+        for p in (request.start, request.goal):
+            q = PoseStamped()
+            q.header.frame_id, q.pose = p.header.frame_id, p.pose
+            response.path.poses.append(q)
+        return response
+
+    service = session.node.create_service(PlanPath, "lossy_plan_path", on_plan)
+    send = service.send_response
+
+    def send_response(response, header):
+        state["requests"] += 1
+        if state["requests"] > state["drop"]:
+            send(response, header)
+
+    service.send_response = send_response
+    thread = threading.Thread(target=session.executor.spin, daemon=True)
+    thread.start()
+    try:
+        yield state
+    finally:
+        session.close()
+        thread.join(10.0)
+
+
+def test_compiled_client_resends_and_times_out(binary, lossy_server, tmp_path):
+    line = f"{LEFT[0]} {LEFT[1]} {RIGHT[0]} {RIGHT[1]}\n"
+    # first reply lost: the request is sent again after 0.3 s and the second copy's reply counts
+    lossy_server.update(drop=1, requests=0)
+    proc = run_binary(binary, "--service", "lossy_plan_path", "--resend-after", "0.3", stdin=line)
+    assert proc.returncode == 0, proc.stderr
+    kind, index, rtt_ns, code, poses = proc.stdout.splitlines()[1].split()[:5]
+    assert (kind, index, code, poses) == ("reply", "0", "0", "2") and int(rtt_ns) >= 0.3e9, proc.stdout
+    assert "request sent again" in proc.stderr and lossy_server["requests"] == 2
+    # every reply lost: 'timeout' for the query, exit code 5; resends every 0.1, 0.2, 0.4 s
+    lossy_server.update(drop=10 ** 6, requests=0)
+    proc = run_binary(binary, "--service", "lossy_plan_path", "--resend-after", "0.1", "--timeout", "1",
+                      stdin=line)
+    assert proc.returncode == 5, proc.stderr
+    kind, index, waited_ns = proc.stdout.splitlines()[1].split()
+    assert (kind, index) == ("timeout", "0") and int(waited_ns) >= 1e9, proc.stdout
+    assert lossy_server["requests"] >= 3
