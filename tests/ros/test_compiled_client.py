@@ -1,8 +1,9 @@
 """The compiled plan_path client (scripts/rcl_client: rcl C API, what a Nav2 / rclcpp client sees)
 against the real node in a separate process: it builds here, gets real replies (codes and pose
 counts equal to the Python client's for the same queries, paths at least as long as the straight
-line in poses), and its bad-input paths (a malformed query line, no server, missing headers or
-compiler) end with a clear message and their exit code / exception.
+line in poses), a lost reply is made good by a resend and an all-lost query reports a timeout,
+and its bad-input paths (a malformed query line, no server, missing headers or compiler) end with
+a clear message and their exit code / exception.
 
 Skipped only when gcc or the ROS C headers are missing (the reason is the skip message)."""
 from __future__ import annotations
