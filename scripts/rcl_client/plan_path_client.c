@@ -153,8 +153,8 @@ static int parse_args(int argc, char ** argv, options_t * o)
     } else if (strcmp(a, "--wait") == 0 || strcmp(a, "--timeout") == 0 ||
       strcmp(a, "--resend-after") == 0 || strcmp(a, "--depth") == 0)
     {
-      if (!parse_double(v, &d) || d < 0.0) {
-        fprintf(stderr, "plan_path_client: %s needs a non-negative number, got '%s'\n", a, v);
+      if (!parse_double(v, &d) || d < 0.0 || d > 1e6) {
+        fprintf(stderr, "plan_path_client: %s needs a number in [0, 1e6], got '%s'\n", a, v);
         return EXIT_USAGE;
       }
       if (strcmp(a, "--wait") == 0) {

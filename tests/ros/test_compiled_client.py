@@ -129,6 +129,8 @@ def test_compiled_client_without_server_or_with_bad_arguments(binary):
     assert proc.returncode == 3 and "service /no_such_plan_path not available within 0.3 s" in proc.stderr
     proc = run_binary(binary, "--depth", "0", timeout=30.0)
     assert proc.returncode == 2 and "--depth needs a whole number >= 1" in proc.stderr
+    proc = run_binary(binary, "--timeout", "1e300", timeout=30.0)
+    assert proc.returncode == 2 and "--timeout needs a number in [0, 1e6], got '1e300'" in proc.stderr
     proc = run_binary(binary, "--bogus", "1", timeout=30.0)
     assert proc.returncode == 2 and "unknown option '--bogus'" in proc.stderr
 
