@@ -1,10 +1,12 @@
 """The map-agnostic learned sampler: nodes drawn from the map model's density over blocks.
 
 Per map (once, cached per domain object like ``graphs.world``'s per-world state): the map's raster
-at the robot's scale and the network's per-block coefficients (one convolution). Per query: the
-start/goal features of the candidate blocks, one dot product per block, a softmax, ``n`` blocks
-drawn by inverse CDF from the query's generator, one uniform point in a free map cell of each
-(``MapRaster.draw_in_blocks``): every node is valid, nothing is rejected, no torch call.
+at the robot's scale, the network's per-block coefficients (one convolution) and the blocks grouped
+into regions (``region_draw.BlockRegions``). Per query: ``n`` blocks drawn from the model's density
+by rejection from per-region bounds (``region_draw.draw_blocks``: O(regions + draws), exact in
+distribution; without numba, the old way: every block's logit, a softmax and an inverse CDF), and
+one uniform point in a free map cell of each (``MapRaster.draw_in_blocks``): every node is valid,
+nothing is rejected, no torch call.
 
 ``min_spacing`` > 0 spreads the nodes as the CVAE sampler does: ``candidates * n`` draws thinned
 in draw order (``thinning.thin_to``), topped up unthinned if too few remain.
@@ -24,6 +26,7 @@ import numpy as np
 from lego_core.model.checkpoint import CheckpointError
 from lego_core.model.map_raster import MapRaster, fold_coefficients, query_logits, rasterize, scaled_centres
 from lego_core.problem import Problem
+from lego_core.samplers import region_draw
 from lego_core.samplers.base import Sampler
 from lego_core.samplers.thinning import thin_to
 
@@ -38,18 +41,36 @@ class MapFeatures:
     #: what a query reads: the centres as two contiguous rows, the coefficients folded (map_raster.query_logits)
     centre_rows: np.ndarray = None  # float32 (2, n_c)
     folded: np.ndarray = None  # float32 (5, n_c)
+    #: the candidates grouped into regions for the per-query draw (region_draw)
+    regions: region_draw.BlockRegions = None
 
     def __post_init__(self):
         if self.centre_rows is None:
             object.__setattr__(self, "centre_rows", np.ascontiguousarray(self.centres.T))
         if self.folded is None:
             object.__setattr__(self, "folded", fold_coefficients(self.coef))
+        if self.regions is None:
+            object.__setattr__(self, "regions", region_draw.BlockRegions(
+                self.centre_rows, self.folded, self.raster.candidates, self.raster.shape))
 
     def weights(self, start, goal) -> np.ndarray:
         """float32 unnormalized probabilities of the candidate blocks for a query (max 1)."""
         w = query_logits(self.centre_rows, self.folded, self.raster.robot_radius, start, goal)
         w -= w.max()
         return np.exp(w, out=w)
+
+    def cdf(self, start, goal) -> np.ndarray:
+        """float64 unnormalized CDF of the candidate blocks for a query (every block evaluated)."""
+        return np.cumsum(self.weights(start, goal), dtype=np.float64)
+
+    def draw(self, start, goal, k: int, rng: np.random.Generator) -> np.ndarray:
+        """``k`` i.i.d. candidate indices from the query's density: by rejection from the regions'
+        bounds where numba is installed (region_draw), else by inverse CDF over every block."""
+        if region_draw.available():
+            return region_draw.draw_blocks(self.regions, self.centre_rows, self.folded, self.raster.robot_radius,
+                                           start, goal, k, rng, lambda: self.cdf(start, goal))
+        cdf = self.cdf(start, goal)
+        return np.minimum(np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right"), len(cdf) - 1)
 
 
 class MapLearnedSampler(Sampler):
@@ -95,11 +116,9 @@ class MapLearnedSampler(Sampler):
         f = self.features(problem.domain)
         if len(f.raster.candidates) == 0:  # no free cell: nothing to draw
             return np.zeros((0, 2)), 0
-        cdf = np.cumsum(f.weights(problem.start, problem.goal), dtype=np.float64)  # unnormalized: u * cdf[-1]
 
         def draw(k: int) -> np.ndarray:
-            which = np.minimum(np.searchsorted(cdf, rng.random(k) * cdf[-1], side="right"), len(cdf) - 1)
-            return f.raster.draw_in_blocks(which, rng)
+            return f.raster.draw_in_blocks(f.draw(problem.start, problem.goal, k, rng), rng)
 
         if self.min_spacing <= 0:
             return draw(n), n
