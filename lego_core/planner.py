@@ -110,6 +110,14 @@ class PlannerConfig(ConfigMixin):
     #: nodes close together where it expects a bottleneck, so the full radius gives each one many
     #: short edges by walls, which LazySP checks and finds blocked.
     learned_radius_scale: float | None = None
+    #: Each learned node joins at most this many nearest old vertices and this many nearest other
+    #: learned nodes within its radius (``Roadmap.add_vertices``' ``max_neighbours``); 0: all of
+    #: them (the r-disc rule, the paper's); None (default): the domain's
+    #: (``Domain.preferred_learned_max_neighbours``): ``domains.occupancy.MAP_LEARNED_MAX_NEIGHBOURS``
+    #: on occupancy maps, 0 elsewhere. A learned model clusters its nodes, so on depot the r-disc
+    #: rule gave 150 learned nodes 2000-8000 edges a query (docs/measurements.md, "Session 7:
+    #: learned map query at Halton's cost").
+    learned_max_neighbours: int | None = None
     #: Precision of a learned sampler's neural decoder (samplers.base.DECODER_PRECISIONS): the
     #: planner sets it on its sampler when it is built (planners sharing a sampler share it: the
     #: last one built wins). Only CVAE samplers have a decoder; the shipped map model and the
@@ -145,6 +153,10 @@ class PlannerConfig(ConfigMixin):
                 np.isfinite(self.learned_radius_scale) and 0 < self.learned_radius_scale <= 1):
             raise ValueError(f"learned_radius_scale must lie in (0, 1] (or None: the domain's), "
                              f"got {self.learned_radius_scale}")
+        if self.learned_max_neighbours is not None and not (
+                isinstance(self.learned_max_neighbours, (int, np.integer)) and self.learned_max_neighbours >= 0):
+            raise ValueError(f"learned_max_neighbours must be an integer >= 0 (0: no limit; or None: the "
+                             f"domain's), got {self.learned_max_neighbours!r}")
         check_decoder_precision(self.decoder_precision, "decoder_precision")
         if self.goal_tolerance < 0:
             raise ValueError(f"goal_tolerance must be >= 0, got {self.goal_tolerance}")
@@ -292,6 +304,15 @@ class Planner:
             prefer = getattr(self.domain, "preferred_learned_radius_scale", None)
             return float(prefer()) if callable(prefer) else 1.0
         return float(scale)
+
+    def learned_max_neighbours(self) -> int:
+        """The most nearest neighbours a learned node joins (0: no limit): the configured number,
+        or the domain's."""
+        k = self.config.learned_max_neighbours
+        if k is None:
+            prefer = getattr(self.domain, "preferred_learned_max_neighbours", None)
+            return int(prefer()) if callable(prefer) else 0
+        return int(k)
 
     def warm_up(self, num_samples: int | None = None, on_map_roadmap=None) -> None:
         """Do the world's one-time work now rather than in the first query: the free fraction
@@ -519,13 +540,17 @@ class Planner:
         kinds = np.concatenate([np.full(len(states), VertexKind.SAMPLED, dtype=np.int8),
                                 np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
         scale = self.learned_radius_scale()
-        if scale < 1 and self.sampler.learned and len(states):  # learned nodes: their radius
+        limit = self.learned_max_neighbours() if self.sampler.learned else 0
+        first_new_edge = rm.num_edges
+        if (scale < 1 or limit) and self.sampler.learned and len(states):  # learned nodes: their radius, their cap
             new = np.concatenate([
-                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * scale),
+                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * scale,
+                                max_neighbours=limit),
                 rm.add_vertices(np.vstack([start[None], goal[None]]), kinds[-2:], cost_fn=d.edge_cost)])
         else:
             new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
         s_idx, g_idx = int(new[-2]), int(new[-1])
+        stats["edges_surely_free"] = rm.mark_surely_free(d, np.arange(first_new_edge, rm.num_edges))
         stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly
         rounds = 0
@@ -556,7 +581,9 @@ class Planner:
             tr = time.perf_counter()
             extra = halton_points(cfg.densify_batch, d.lower, d.upper, seed=cfg.halton_seed,
                                   skip=graph.drawn + (rounds - 1) * cfg.densify_batch)
+            first_new_edge = rm.num_edges
             rm.add_vertices(extra[d.is_valid(extra)], VertexKind.DENSIFY, cost_fn=d.edge_cost)
+            stats["edges_surely_free"] += rm.mark_surely_free(d, np.arange(first_new_edge, rm.num_edges))
             stats["roadmap_time"] += time.perf_counter() - tr
         stats["densify_rounds"] = rounds
         stats["num_nodes"] = rm.num_vertices

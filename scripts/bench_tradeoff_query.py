@@ -13,7 +13,9 @@ shared machine hit every variant alike:
 * ``halton``: Halton nodes only;
 * ``lego@S`` for each S of ``--scales`` (default 1,0.35): the learned sampler (``--model``,
   default the shipped map model) with learned nodes connected within S of the r-disc radius
-  (1: the paper's); with a CVAE model, its decoder in ``--precision``.
+  (1: the paper's); with a CVAE model, its decoder in ``--precision``. ``S/K``: also at most K
+  nearest neighbours a learned node (``PlannerConfig.learned_max_neighbours``; 0: no cap; without
+  ``/K``, the domain's default); ``default``: the planner's defaults for both.
 
 Printed per variant: median / mean wall time and the ratio of medians to halton's, the median CPU
 time of the plan call (``time.process_time``; one thread, so under load it is the time the query
@@ -63,16 +65,21 @@ def main(argv=None) -> int:
         tm = load_test_maps([a.map], 0.2, Path(tmp))[0]
     d = tm.domain
     queries = map_queries(d, a.queries, a.seed)
-    variants = {"halton": (None, 1.0, "float32")}
+    variants = {"halton": (None, 1.0, None, "float32")}
     for x in a.scales.split(","):
-        variants[f"lego@{float(x):g}"] = (a.model, float(x), a.precision)
+        if x == "default":
+            variants["lego"] = (a.model, None, None, a.precision)
+            continue
+        scale, _, k = x.partition("/")
+        variants[f"lego@{float(scale):g}" + (f"/{int(k)}" if k else "")] = (
+            a.model, float(scale), int(k) if k else None, a.precision)
     for n in [int(x) for x in a.sizes.split(",")]:
         planners = {}
-        for name, (model, scale, precision) in variants.items():
+        for name, (model, scale, k, precision) in variants.items():
             sampler = build_sampler("lego" if model else "halton", d, model)
             planners[name] = Planner(d, sampler, PlannerConfig(
                 roadmap="sampled", num_samples=n, learned_ratio=a.learned_ratio, learned_radius_scale=scale,
-                decoder_precision=precision))
+                learned_max_neighbours=k, decoder_precision=precision))
             planners[name].warm_up()
         out = {name: [] for name in planners}
         cpu = {name: [] for name in planners}  # CPU seconds of each plan call: robust to preemption under load
@@ -86,7 +93,7 @@ def main(argv=None) -> int:
         base = np.median([r.planning_time_s for r, _ in out["halton"]])
         base_cpu = np.median(cpu["halton"])
         print(f"\n{tm.name}, N = {n}, {len(queries)} queries x {a.repeats}")
-        print(f"{'variant':9s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cpu ms':>6s} {'/halton':>7s} {'cost':>6s} "
+        print(f"{'variant':11s} {'ok':>7s} {'median ms':>9s} {'mean ms':>8s} {'/halton':>7s} {'cpu ms':>6s} {'/halton':>7s} {'cost':>6s} "
               f"{'sample':>6s} {'roadmap':>7s} {'search':>6s} {'shortc':>6s} {'rest':>6s} {'edges':>6s}")
         for name, rs in out.items():
             t = np.array([r.planning_time_s for r, _ in rs]) * 1e3
@@ -97,7 +104,7 @@ def main(argv=None) -> int:
 
             parts = ("sampling_time", "roadmap_time", "search_time", "shortcut_time")
             rest = np.median([r.planning_time_s - sum(r.stats.get(k, 0.0) for k in parts) for r, _ in rs])
-            print(f"{name:9s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
+            print(f"{name:11s} {sum(r.success for r, _ in rs):3d}/{len(rs):3d} {np.median(t):9.2f} {t.mean():8.2f} "
                   f"{np.median(t) / (base * 1e3):7.2f} {np.median(cpu[name]) * 1e3:6.2f} "
                   f"{np.median(cpu[name]) / base_cpu:7.2f} {cost:6.3f} "
                   + " ".join(f"{med(k) * 1e3:{w}.2f}" for k, w in zip(parts, (6, 7, 6, 6)))

@@ -140,6 +140,17 @@ class Domain(ABC):
         (``PlannerConfig.learned_radius_scale`` None takes it): 1.0, the paper's, by default."""
         return 1.0
 
+    def preferred_learned_max_neighbours(self) -> int:
+        """How many nearest neighbours a learned node joins at most (``PlannerConfig.learned_max_neighbours``
+        None takes it; 0: every vertex within its radius, the paper's r-disc rule, by default)."""
+        return 0
+
+    def edges_surely_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
+        """bool[m]: True where edge a[i]-b[i] is certainly valid by a test much cheaper than
+        ``edges_valid`` (never True for an invalid edge), False where not known; None: this domain
+        has no such test. The planner marks new roadmap edges valid with it."""
+        return None
+
     def preferred_lazy_selector(self) -> str:
         """The LazySP edge selector (a name in ``lego_core.search.selectors.SELECTORS``) that suits
         this domain's edge checks; the planner's ``lazy_selector="auto"`` takes it. "incident":

@@ -24,6 +24,10 @@ from lego_core.geometry.grid import BlockedGrid
 #: 0.35 is 5-20 % faster again but 1.0-1.1 % costlier at N = 200 on tb3_sandbox in both seeds, over
 #: the 1 % allowed (docs/measurements.md, "Session 6: learned map query").
 MAP_LEARNED_RADIUS_SCALE = 0.5
+#: ``OccupancyGridDomain.preferred_learned_max_neighbours``: each learned node on a map joins at
+#: most this many nearest old vertices and this many nearest learned ones within its radius
+#: (docs/measurements.md, "Session 7: learned map query at Halton's cost").
+MAP_LEARNED_MAX_NEIGHBOURS = 8
 
 
 class OccupancyGridDomain(Domain):
@@ -33,6 +37,16 @@ class OccupancyGridDomain(Domain):
         """``MAP_LEARNED_RADIUS_SCALE``: a learned model clusters its nodes by walls, where the full
         radius gives each one many short blocked edges for LazySP to check."""
         return MAP_LEARNED_RADIUS_SCALE
+
+    def preferred_learned_max_neighbours(self) -> int:
+        """``MAP_LEARNED_MAX_NEIGHBOURS``: learned nodes cluster, so the r-disc rule alone gives each
+        dozens of short edges to its cluster."""
+        return MAP_LEARNED_MAX_NEIGHBOURS
+
+    def edges_surely_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """``BlockedGrid.segments_surely_free`` on the inflated grid: an edge shorter than one end's
+        clearance."""
+        return self.grid.segments_surely_free(a, b)
 
     def __init__(self, data: np.ndarray, resolution: float, origin=(0.0, 0.0, 0.0),
                  robot_radius: float = 0.0, occupied_threshold: int = 65, allow_unknown: bool = False,

@@ -24,6 +24,7 @@ import numpy as np
 from scipy import sparse
 from scipy.spatial import cKDTree
 
+from lego_core.graphs import nearest_pairs
 from lego_core.graphs.csr import CsrGraph
 from lego_core.domains.periodic import Periodicity
 from lego_core.graphs.periodic import neighbour_tree
@@ -109,12 +110,17 @@ class Roadmap:
         return tree
 
     def add_vertices(self, points: np.ndarray, kind: VertexKind | np.ndarray = VertexKind.SAMPLED, cost_fn=None,
-                     radius: float | None = None) -> np.ndarray:
+                     radius: float | None = None, max_neighbours: int | None = None) -> np.ndarray:
         """Append vertices and connect them (to everything, and to each other) by the r-disc rule.
 
         ``kind``: one VertexKind for all points, or one per point. Returns the new vertices'
         indices. Existing edges, and their status, are untouched; the new edges are appended (new-old
         pairs, then new-new pairs, each edge once).
+
+        ``max_neighbours`` k (None or 0: no limit): each new vertex joins only its k nearest old
+        vertices and its k nearest other new vertices within the radius (a new-new pair is an edge
+        when either end chose the other): the r-disc graph capped at k-nearest, for clustered
+        points (a learned sampler's), where the r-disc rule gives each one dozens of short edges.
         """
         dim = self.vertices.shape[1] if self.vertices.ndim == 2 and self.vertices.shape[1] else np.shape(points)[-1]
         points = np.asarray(points, dtype=float).reshape(-1, dim)
@@ -130,18 +136,27 @@ class Roadmap:
         # new) give the same pairs as one query of the new points against all vertices: each pair's
         # distance is computed the same way (tests/unit/test_graphs.py compares them). With a kept
         # tree this skips building one over all vertices.
-        new_tree = neighbour_tree(points, self.periodicity)
         parts_i, parts_j = [], []
-        if n_old:
-            old_tree = self._tree if self._tree is not None and self._tree.n == n_old else neighbour_tree(self.vertices, self.periodicity)
-            hits = new_tree.sparse_distance_matrix(old_tree, r, output_type="ndarray")
-            parts_i.append(hits["j"].astype(np.int64))  # old < new
-            parts_j.append(hits["i"].astype(np.int64) + n_old)
-        if len(points) > 1:
-            hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
-            keep = hits["j"] < hits["i"]  # each new-new pair once
-            parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
-            parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
+        if max_neighbours and self.periodicity is None and nearest_pairs.available():
+            pairs = nearest_pairs.capped_pairs(self.vertices, points, r, int(max_neighbours))
+            parts_i, parts_j = [pairs[:, 0]], [pairs[:, 1]]
+        else:
+            new_tree = neighbour_tree(points, self.periodicity)
+            old_tree = None
+            if n_old:
+                old_tree = self._tree if self._tree is not None and self._tree.n == n_old else neighbour_tree(self.vertices, self.periodicity)
+            if max_neighbours:
+                parts_i, parts_j = _nearest_pairs(points, n_old, new_tree, old_tree, r, int(max_neighbours))
+            else:
+                if old_tree is not None:
+                    hits = new_tree.sparse_distance_matrix(old_tree, r, output_type="ndarray")
+                    parts_i.append(hits["j"].astype(np.int64))  # old < new
+                    parts_j.append(hits["i"].astype(np.int64) + n_old)
+                if len(points) > 1:
+                    hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
+                    keep = hits["j"] < hits["i"]  # each new-new pair once
+                    parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
+                    parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
         # (with output_type="ndarray", sparse_distance_matrix keeps zero distances: coincident
         # points get their edge; tests/unit/test_graphs.py checks it)
         if parts_i:
@@ -177,6 +192,20 @@ class Roadmap:
             self.edges_checked += len(todo)
         return self.status[edge_ids] == VALID
 
+    def mark_surely_free(self, domain, edge_ids: np.ndarray) -> int:
+        """Mark VALID those of the given UNKNOWN edges that the domain's cheap sufficient test
+        (``Domain.edges_surely_free``) certifies, without a collision check (not counted in
+        ``edges_checked``); returns how many."""
+        edge_ids = np.asarray(edge_ids, dtype=np.int64)
+        todo = edge_ids[self.status[edge_ids] == UNKNOWN]
+        if len(todo) == 0:
+            return 0
+        ok = domain.edges_surely_free(self.vertices[self.edges[todo, 0]], self.vertices[self.edges[todo, 1]])
+        if ok is None:
+            return 0
+        self.status[todo[ok]] = VALID
+        return int(np.count_nonzero(ok))
+
     def check_all(self, domain) -> None:
         self.check_edges(domain, np.arange(self.num_edges))
 
@@ -198,6 +227,31 @@ class Roadmap:
             return self.graph().path_edges(path)
         except ValueError:
             raise ValueError("path uses a pair of vertices that is not an edge of the roadmap") from None
+
+
+def _nearest_pairs(points, n_old, new_tree, old_tree, r: float, k: int) -> tuple[list, list]:
+    """``add_vertices``' pairs under ``max_neighbours`` k by KD-trees (periodic spaces, or without
+    numba; ``graphs.nearest_pairs`` otherwise): (i parts, j parts), i < j, each edge once. Distances
+    up to r inclusive, as the r-disc rule (``sparse_distance_matrix``) counts them."""
+    bound = np.nextafter(r, np.inf)  # cKDTree.query keeps distances strictly below its bound
+    m = len(points)
+    parts_i, parts_j = [], []
+    if old_tree is not None:
+        _, near = old_tree.query(points, k=min(k, n_old), distance_upper_bound=bound)
+        near = near.reshape(m, -1)
+        ok = near < n_old  # missing neighbours come back as n_old
+        parts_i.append(near[ok].astype(np.int64))
+        parts_j.append(np.nonzero(ok)[0].astype(np.int64) + n_old)
+    if m > 1:
+        _, near = new_tree.query(points, k=min(k + 1, m), distance_upper_bound=bound)  # the point itself first
+        near = near.reshape(m, -1)
+        own = np.repeat(np.arange(m), near.shape[1]).reshape(m, -1)
+        ok = (near < m) & (near != own)
+        a, b = own[ok], near[ok]
+        key = np.unique(np.minimum(a, b) * m + np.maximum(a, b))  # either end's choice, once
+        parts_i.append(key // m + n_old)
+        parts_j.append(key % m + n_old)
+    return parts_i, parts_j
 
 
 def _costs(vertices: np.ndarray, pairs: np.ndarray, cost_fn) -> np.ndarray:
