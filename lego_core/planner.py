@@ -541,16 +541,17 @@ class Planner:
                                 np.array([VertexKind.START, VertexKind.GOAL], dtype=np.int8)])
         scale = self.learned_radius_scale()
         limit = self.learned_max_neighbours() if self.sampler.learned else 0
-        first_new_edge = rm.num_edges
-        if (scale < 1 or limit) and self.sampler.learned and len(states):  # learned nodes: their radius, their cap
-            new = np.concatenate([
-                rm.add_vertices(states, kinds[:-2], cost_fn=d.edge_cost, radius=rm.radius * scale,
-                                max_neighbours=limit),
-                rm.add_vertices(np.vstack([start[None], goal[None]]), kinds[-2:], cost_fn=d.edge_cost)])
+        points = np.vstack([states, start[None], goal[None]])
+        clearance = d.clearance(points) if rm.clearance is not None else None  # new edges it shows valid: no check
+        if (scale < 1 or limit) and self.sampler.learned and len(states):
+            # learned nodes: their radius and cap; start and goal: the full radius, no cap
+            k = len(states)
+            radius = np.concatenate([np.full(k, rm.radius * scale), [rm.radius, rm.radius]])
+            new = rm.add_vertices(points, kinds, cost_fn=d.edge_cost, radius=radius,
+                                  max_neighbours=np.concatenate([np.full(k, limit), [0, 0]]), clearance=clearance)
         else:
-            new = rm.add_vertices(np.vstack([states, start[None], goal[None]]), kinds, cost_fn=d.edge_cost)
+            new = rm.add_vertices(points, kinds, cost_fn=d.edge_cost, clearance=clearance)
         s_idx, g_idx = int(new[-2]), int(new[-1])
-        stats["edges_surely_free"] = rm.mark_surely_free(d, np.arange(first_new_edge, rm.num_edges))
         stats["roadmap_time"] += time.perf_counter() - tr
         # start and goal may be within reach of each other directly
         rounds = 0
@@ -581,14 +582,15 @@ class Planner:
             tr = time.perf_counter()
             extra = halton_points(cfg.densify_batch, d.lower, d.upper, seed=cfg.halton_seed,
                                   skip=graph.drawn + (rounds - 1) * cfg.densify_batch)
-            first_new_edge = rm.num_edges
-            rm.add_vertices(extra[d.is_valid(extra)], VertexKind.DENSIFY, cost_fn=d.edge_cost)
-            stats["edges_surely_free"] += rm.mark_surely_free(d, np.arange(first_new_edge, rm.num_edges))
+            extra = extra[d.is_valid(extra)]
+            rm.add_vertices(extra, VertexKind.DENSIFY, cost_fn=d.edge_cost,
+                            clearance=d.clearance(extra) if rm.clearance is not None else None)
             stats["roadmap_time"] += time.perf_counter() - tr
         stats["densify_rounds"] = rounds
         stats["num_nodes"] = rm.num_vertices
         stats["num_edges"] = rm.num_edges
         stats["edges_checked"] = rm.edges_checked
+        stats["edges_surely_free"] = rm.edges_surely_free
         self.edge_cache.store(graph, rm)
         elapsed = time.perf_counter() - t0
         keep = rm if keep_roadmap else None

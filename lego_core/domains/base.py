@@ -145,10 +145,11 @@ class Domain(ABC):
         None takes it; 0: every vertex within its radius, the paper's r-disc rule, by default)."""
         return 0
 
-    def edges_surely_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
-        """bool[m]: True where edge a[i]-b[i] is certainly valid by a test much cheaper than
-        ``edges_valid`` (never True for an invalid edge), False where not known; None: this domain
-        has no such test. The planner marks new roadmap edges valid with it."""
+    def clearance(self, states: np.ndarray) -> np.ndarray | None:
+        """float[n]: a lower bound on the distance from each state to any invalid state, such that
+        every straight edge from the state shorter than it (Euclidean length) is valid (-inf where
+        nothing is known); None: this domain has no such bound. The planner marks new roadmap edges
+        shorter than an end's clearance valid without checking them."""
         return None
 
     def preferred_lazy_selector(self) -> str:

@@ -43,10 +43,9 @@ class OccupancyGridDomain(Domain):
         dozens of short edges to its cluster."""
         return MAP_LEARNED_MAX_NEIGHBOURS
 
-    def edges_surely_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """``BlockedGrid.segments_surely_free`` on the inflated grid: an edge shorter than one end's
-        clearance."""
-        return self.grid.segments_surely_free(a, b)
+    def clearance(self, states: np.ndarray) -> np.ndarray:
+        """``BlockedGrid.clearance_bound`` on the inflated grid."""
+        return self.grid.clearance_bound(states)
 
     def __init__(self, data: np.ndarray, resolution: float, origin=(0.0, 0.0, 0.0),
                  robot_radius: float = 0.0, occupied_threshold: int = 65, allow_unknown: bool = False,

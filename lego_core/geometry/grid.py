@@ -130,42 +130,20 @@ class BlockedGrid:
                 out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo], strict_corners)
         return out
 
-    def segments_surely_free(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """bool[m]: True where segment a[i]-b[i] certainly passes through free cells only (then
-        ``segments_blocked`` is False for it, with or without ``strict_corners``); False: not known.
-
-        A cheap sufficient test: the segment is shorter than the clearance lower bound of the cell
-        of one of its ends (``_clearance_bound_at``: the distance from any point of that cell to any
-        blocked cell or the grid's outside), so it lies in a disc around that end holding no point of
-        a blocked cell. Compiled where numba is (``grid_kernels``; numpy otherwise, the same
-        answer): ~0.02 us a segment against ~1 us for the exact traversal of a 20-cell one; the
-        planner marks new roadmap edges free with it before the lazy search (docs/measurements.md,
-        "Session 7: learned map query at Halton's cost")."""
-        a = np.asarray(a, dtype=float).reshape(-1, 2)
-        b = np.asarray(b, dtype=float).reshape(-1, 2)
-        if self._bound is None:
-            self._set_bound(free_distance(self.blocked))
-        if grid_kernels.AVAILABLE:
-            return grid_kernels.segments_surely_free(self._bound, a, b, self.origin, self.resolution)
-        out = np.zeros(len(a), dtype=bool)
-        finite = np.flatnonzero(np.isfinite(a).all(axis=1) & np.isfinite(b).all(axis=1))
-        if len(finite) == 0:
-            return out
-        ua = (a[finite] - self.origin) / self.resolution
-        ub = (b[finite] - self.origin) / self.resolution
-        d = ub - ua
-        length = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1])
-        bound = np.maximum(self._clearance_bound_at(*self._cell_units_to_cells(ua)),
-                           self._clearance_bound_at(*self._cell_units_to_cells(ub)))  # -inf off the grid
-        out[finite] = length < bound
+    def clearance_bound(self, points: np.ndarray) -> np.ndarray:
+        """float[n]: a lower bound (metres) on the distance from each point to any point of a
+        blocked cell or of the grid's outside (``_clearance_bound_at`` of its cell); -inf off the
+        grid or not finite. A segment from the point shorter than this passes through free cells
+        only (``segments_blocked`` is False for it, with or without ``strict_corners``): the
+        planner marks such new roadmap edges valid without a check (``Roadmap``'s ``clearance``;
+        docs/measurements.md, "Session 7: learned map query at Halton's cost")."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        out = np.full(len(p), -np.inf)
+        finite = np.isfinite(p).all(axis=1)
+        if finite.any():
+            rows, cols = self.cells_of(p[finite])
+            out[finite] = self._clearance_bound_at(rows, cols) * self.resolution
         return out
-
-    def _cell_units_to_cells(self, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(rows, cols) of points in cell units, clipped just outside the grid (still off it)."""
-        h, w = self.blocked.shape
-        rows = np.clip(np.floor(u[:, 1]), -1, h).astype(np.int64)
-        cols = np.clip(np.floor(u[:, 0]), -1, w).astype(np.int64)
-        return rows, cols
 
     def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         out = np.empty(len(ua), dtype=bool)

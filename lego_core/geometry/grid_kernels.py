@@ -86,34 +86,6 @@ def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray, strict
                              bool(strict_corners))
 
 
-@_njit
-def _segments_surely_free(bound, a, b, ox, oy, res):  # pragma: no cover - compiled
-    h, w = bound.shape
-    m = a.shape[0]
-    out = np.zeros(m, dtype=np.bool_)
-    for s in range(m):
-        ax, ay = (a[s, 0] - ox) / res, (a[s, 1] - oy) / res
-        bx, by = (b[s, 0] - ox) / res, (b[s, 1] - oy) / res
-        if not (np.isfinite(ax) and np.isfinite(ay) and np.isfinite(bx) and np.isfinite(by)):
-            continue
-        lb = -np.inf
-        for px, py in ((ax, ay), (bx, by)):
-            if 0.0 <= px < w and 0.0 <= py < h:
-                lb = max(lb, float(bound[int(np.floor(py)), int(np.floor(px))]))
-        dx, dy = bx - ax, by - ay
-        out[s] = np.sqrt(dx * dx + dy * dy) < lb
-    return out
-
-
-def segments_surely_free(bound: np.ndarray, a: np.ndarray, b: np.ndarray, origin, resolution: float) -> np.ndarray:
-    """``BlockedGrid.segments_surely_free``'s answer: segment a[i]-b[i] (world coordinates) is
-    shorter, in cells, than ``bound`` (float32 (H, W): a clearance lower bound per cell, in cells)
-    at the cell of one of its ends; ends off the grid or not finite have no bound."""
-    return _segments_surely_free(bound, np.ascontiguousarray(a, dtype=np.float64).reshape(-1, 2),
-                                 np.ascontiguousarray(b, dtype=np.float64).reshape(-1, 2),
-                                 float(origin[0]), float(origin[1]), float(resolution))
-
-
 def _warm() -> None:
     """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
     blocked = np.zeros((3, 3), dtype=np.bool_)
@@ -121,9 +93,6 @@ def _warm() -> None:
     blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)), strict_corners=True)
-    bound = np.ones((3, 3), dtype=np.float32)
-    bound.setflags(write=False)  # BlockedGrid's bound is read-only too
-    segments_surely_free(bound, np.zeros((1, 2)), np.ones((1, 2)), (0.0, 0.0), 1.0)
 
 
 if AVAILABLE:

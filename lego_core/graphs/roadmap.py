@@ -64,7 +64,7 @@ def default_radius(n: int, dim: int, volume: float = 1.0, gamma_scale: float = 1
 class Roadmap:
     def __init__(self, vertices: np.ndarray, edges: np.ndarray, costs: np.ndarray, radius: float,
                  kinds: np.ndarray | None = None, status: np.ndarray | None = None,
-                 periodicity: Periodicity | None = None):
+                 periodicity: Periodicity | None = None, clearance: np.ndarray | None = None):
         self.vertices = np.asarray(vertices, dtype=float)
         self.edges = np.asarray(edges, dtype=np.int64).reshape(-1, 2)
         self.costs = np.maximum(np.asarray(costs, dtype=float), _MIN_COST)
@@ -79,6 +79,11 @@ class Roadmap:
         #: periodic coordinates of the space (a torus of joint angles), None: Euclidean. The r-disc
         #: rule measures distances with it (``graphs.periodic``).
         self.periodicity = periodicity
+        #: per vertex, the domain's clearance (``Domain.clearance``: every edge from the vertex
+        #: shorter than it is valid), or None when not known for every vertex; ``add_vertices``
+        #: marks such new edges VALID without a check (``edges_surely_free`` counts them)
+        self.clearance = None if clearance is None else np.asarray(clearance, dtype=float)
+        self.edges_surely_free = 0
 
     # -- construction ----------------------------------------------------------------------------
     @classmethod
@@ -96,31 +101,40 @@ class Roadmap:
 
     def copy(self) -> "Roadmap":
         rm = Roadmap(self.vertices.copy(), self.edges.copy(), self.costs.copy(), self.radius,
-                     self.kinds, self.status, self.periodicity)
+                     self.kinds, self.status, self.periodicity,
+                     None if self.clearance is None else self.clearance.copy())
         rm._tree = self._tree  # immutable, and over the same vertices
         return rm
 
     def index_vertices(self, tree: cKDTree | None = None) -> cKDTree:
         """Keep a KD-tree over the current vertices (``tree``, if it is one over them, or a new one)
-        for later ``add_vertices`` calls; returns it. Vertices added later are not in it: the next
-        call after that builds a tree over all vertices as usual."""
+        for later ``add_vertices`` calls; returns it. Vertices added later are not in it: later
+        r-disc calls query it for these first vertices and a new tree for the rest."""
         if tree is None or tree.n != self.num_vertices:
             tree = neighbour_tree(self.vertices, self.periodicity)
         self._tree = tree
         return tree
 
     def add_vertices(self, points: np.ndarray, kind: VertexKind | np.ndarray = VertexKind.SAMPLED, cost_fn=None,
-                     radius: float | None = None, max_neighbours: int | None = None) -> np.ndarray:
+                     radius: float | np.ndarray | None = None, max_neighbours: int | np.ndarray | None = None,
+                     clearance: np.ndarray | None = None) -> np.ndarray:
         """Append vertices and connect them (to everything, and to each other) by the r-disc rule.
 
         ``kind``: one VertexKind for all points, or one per point. Returns the new vertices'
         indices. Existing edges, and their status, are untouched; the new edges are appended (new-old
         pairs, then new-new pairs, each edge once).
 
-        ``max_neighbours`` k (None or 0: no limit): each new vertex joins only its k nearest old
-        vertices and its k nearest other new vertices within the radius (a new-new pair is an edge
+        ``radius``: one for all points (default the roadmap's) or one per point. ``max_neighbours``
+        k (None or 0: no limit), or one per point: each new vertex joins only its k nearest old
+        vertices and its k nearest other new vertices within its radius (a new-new pair is an edge
         when either end chose the other): the r-disc graph capped at k-nearest, for clustered
         points (a learned sampler's), where the r-disc rule gives each one dozens of short edges.
+        With a per-point radius or any cap the pairs come from ``graphs.nearest_pairs`` (compiled;
+        KD-trees per (radius, cap) group without numba or in periodic spaces).
+
+        ``clearance``: the new points' ``Domain.clearance``; with the roadmap's own, new edges
+        shorter (Euclidean) than the clearance of one of their ends are VALID at once. Without it
+        the roadmap's clearance is unknown from now on.
         """
         dim = self.vertices.shape[1] if self.vertices.ndim == 2 and self.vertices.shape[1] else np.shape(points)[-1]
         points = np.asarray(points, dtype=float).reshape(-1, dim)
@@ -135,28 +149,40 @@ class Roadmap:
         # Two queries (new x old against the old vertices' tree, which a planner keeps, and new x
         # new) give the same pairs as one query of the new points against all vertices: each pair's
         # distance is computed the same way (tests/unit/test_graphs.py compares them). With a kept
-        # tree this skips building one over all vertices.
-        parts_i, parts_j = [], []
-        if max_neighbours and self.periodicity is None and nearest_pairs.available():
-            pairs = nearest_pairs.capped_pairs(self.vertices, points, r, int(max_neighbours))
-            parts_i, parts_j = [pairs[:, 0]], [pairs[:, 1]]
+        # tree this skips building one over all vertices (over those added after it, if any).
+        parts_i, parts_j, lengths = [], [], []  # lengths: Euclidean, where the pair search gives them
+        per_point = np.ndim(r) > 0 or (max_neighbours is not None and np.any(np.asarray(max_neighbours) > 0))
+        if per_point:
+            m = len(points)
+            radii = np.broadcast_to(np.asarray(r, dtype=float), (m,))
+            caps = np.broadcast_to(np.asarray(0 if max_neighbours is None else max_neighbours, dtype=np.int64), (m,))
+            if self.periodicity is None and nearest_pairs.available():
+                pairs, length = nearest_pairs.join_pairs(self.vertices, points, radii, caps)
+                parts_i, parts_j, lengths = [pairs[:, 0]], [pairs[:, 1]], [length]
+            else:
+                old_tree = None
+                if n_old:
+                    old_tree = self._tree if self._tree is not None and self._tree.n == n_old else neighbour_tree(self.vertices, self.periodicity)
+                parts_i, parts_j = _grouped_pairs(points, n_old, neighbour_tree(points, self.periodicity), old_tree,
+                                                  radii, caps)
         else:
             new_tree = neighbour_tree(points, self.periodicity)
-            old_tree = None
-            if n_old:
-                old_tree = self._tree if self._tree is not None and self._tree.n == n_old else neighbour_tree(self.vertices, self.periodicity)
-            if max_neighbours:
-                parts_i, parts_j = _nearest_pairs(points, n_old, new_tree, old_tree, r, int(max_neighbours))
-            else:
-                if old_tree is not None:
-                    hits = new_tree.sparse_distance_matrix(old_tree, r, output_type="ndarray")
-                    parts_i.append(hits["j"].astype(np.int64))  # old < new
+            # the kept tree covers the first vertices (they are only ever appended to): query it, and
+            # a tree over the vertices added since, instead of building one over all of them
+            kept = self._tree.n if self._tree is not None and self._tree.n <= n_old else 0
+            for offset, tree in ((0, self._tree if kept else None),
+                                 (kept, neighbour_tree(self.vertices[kept:], self.periodicity) if kept < n_old else None)):
+                if tree is not None:
+                    hits = new_tree.sparse_distance_matrix(tree, r, output_type="ndarray")
+                    parts_i.append(hits["j"].astype(np.int64) + offset)  # old < new
                     parts_j.append(hits["i"].astype(np.int64) + n_old)
-                if len(points) > 1:
-                    hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
-                    keep = hits["j"] < hits["i"]  # each new-new pair once
-                    parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
-                    parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
+                    lengths.append(hits["v"])
+            if len(points) > 1:
+                hits = new_tree.sparse_distance_matrix(new_tree, r, output_type="ndarray")
+                keep = hits["j"] < hits["i"]  # each new-new pair once
+                parts_i.append(hits["j"][keep].astype(np.int64) + n_old)
+                parts_j.append(hits["i"][keep].astype(np.int64) + n_old)
+                lengths.append(hits["v"][keep])
         # (with output_type="ndarray", sparse_distance_matrix keeps zero distances: coincident
         # points get their edge; tests/unit/test_graphs.py checks it)
         if parts_i:
@@ -168,7 +194,20 @@ class Roadmap:
         self.kinds = np.concatenate([self.kinds, kinds])
         self.edges = np.vstack([self.edges, new_edges])
         self.costs = np.concatenate([self.costs, np.maximum(_costs(all_v, new_edges, cost_fn), _MIN_COST)])
-        self.status = np.concatenate([self.status, np.zeros(len(new_edges), dtype=np.int8)])
+        status = np.zeros(len(new_edges), dtype=np.int8)
+        if self.clearance is not None and clearance is not None and (n_old == 0 or len(self.clearance) == n_old):
+            self.clearance = np.concatenate([self.clearance, np.asarray(clearance, dtype=float).reshape(len(points))])
+            if len(new_edges):
+                if self.periodicity is not None or len(lengths) != len(parts_i):  # no lengths from the search
+                    length = np.linalg.norm(all_v[new_edges[:, 1]] - all_v[new_edges[:, 0]], axis=1)
+                else:
+                    length = np.concatenate(lengths)
+                free = length < np.maximum(self.clearance[new_edges[:, 0]], self.clearance[new_edges[:, 1]])
+                status[free] = VALID
+                self.edges_surely_free += int(np.count_nonzero(free))
+        else:
+            self.clearance = None
+        self.status = np.concatenate([self.status, status])
         return new_idx
 
     # -- queries ---------------------------------------------------------------------------------
@@ -191,20 +230,6 @@ class Roadmap:
             self.status[todo] = np.where(ok, VALID, INVALID)
             self.edges_checked += len(todo)
         return self.status[edge_ids] == VALID
-
-    def mark_surely_free(self, domain, edge_ids: np.ndarray) -> int:
-        """Mark VALID those of the given UNKNOWN edges that the domain's cheap sufficient test
-        (``Domain.edges_surely_free``) certifies, without a collision check (not counted in
-        ``edges_checked``); returns how many."""
-        edge_ids = np.asarray(edge_ids, dtype=np.int64)
-        todo = edge_ids[self.status[edge_ids] == UNKNOWN]
-        if len(todo) == 0:
-            return 0
-        ok = domain.edges_surely_free(self.vertices[self.edges[todo, 0]], self.vertices[self.edges[todo, 1]])
-        if ok is None:
-            return 0
-        self.status[todo[ok]] = VALID
-        return int(np.count_nonzero(ok))
 
     def check_all(self, domain) -> None:
         self.check_edges(domain, np.arange(self.num_edges))
@@ -229,26 +254,40 @@ class Roadmap:
             raise ValueError("path uses a pair of vertices that is not an edge of the roadmap") from None
 
 
-def _nearest_pairs(points, n_old, new_tree, old_tree, r: float, k: int) -> tuple[list, list]:
-    """``add_vertices``' pairs under ``max_neighbours`` k by KD-trees (periodic spaces, or without
-    numba; ``graphs.nearest_pairs`` otherwise): (i parts, j parts), i < j, each edge once. Distances
-    up to r inclusive, as the r-disc rule (``sparse_distance_matrix``) counts them."""
-    bound = np.nextafter(r, np.inf)  # cKDTree.query keeps distances strictly below its bound
+def _grouped_pairs(points, n_old, new_tree, old_tree, radii: np.ndarray, caps: np.ndarray) -> tuple[list, list]:
+    """``graphs.nearest_pairs.join_pairs``' pairs by KD-trees (periodic spaces, or without numba):
+    (i parts, j parts), i < j, each edge once, one pass per (radius, cap) group of the new points.
+    Distances up to the radius inclusive, as the r-disc rule (``sparse_distance_matrix``) counts them."""
     m = len(points)
-    parts_i, parts_j = [], []
-    if old_tree is not None:
-        _, near = old_tree.query(points, k=min(k, n_old), distance_upper_bound=bound)
-        near = near.reshape(m, -1)
-        ok = near < n_old  # missing neighbours come back as n_old
-        parts_i.append(near[ok].astype(np.int64))
-        parts_j.append(np.nonzero(ok)[0].astype(np.int64) + n_old)
-    if m > 1:
-        _, near = new_tree.query(points, k=min(k + 1, m), distance_upper_bound=bound)  # the point itself first
-        near = near.reshape(m, -1)
-        own = np.repeat(np.arange(m), near.shape[1]).reshape(m, -1)
-        ok = (near < m) & (near != own)
-        a, b = own[ok], near[ok]
-        key = np.unique(np.minimum(a, b) * m + np.maximum(a, b))  # either end's choice, once
+    parts_i, parts_j, new_keys = [], [], []
+    groups = np.unique(np.stack([radii, caps.astype(float)], axis=1), axis=0)
+    for r, k in groups:
+        members = np.flatnonzero((radii == r) & (caps == k))
+        k = int(k)
+        bound = np.nextafter(r, np.inf)  # cKDTree.query keeps distances strictly below its bound
+        for tree, offset, n_tree in ((old_tree, 0, n_old), (new_tree, n_old, m)):
+            if tree is None or n_tree == 0:
+                continue
+            if k:
+                own = tree is new_tree  # the point itself comes first among the new points
+                _, near = tree.query(points[members], k=min(k + own, n_tree), distance_upper_bound=bound)
+                near = near.reshape(len(members), -1)
+                who = np.repeat(members, near.shape[1]).reshape(near.shape)
+                ok = (near < n_tree) & ~(own & (near == who))  # missing neighbours come back as n_tree
+                a, b = who[ok], near[ok]
+            else:
+                lists = tree.query_ball_point(points[members], r)
+                b = np.array([j for row in lists for j in row], dtype=np.int64)
+                a = np.repeat(members, [len(row) for row in lists])
+                if tree is new_tree:
+                    a, b = a[a != b], b[a != b]
+            if tree is old_tree:
+                parts_i.append(b.astype(np.int64))
+                parts_j.append(a.astype(np.int64) + n_old)
+            else:
+                new_keys.append(np.minimum(a, b) * m + np.maximum(a, b))
+    if new_keys:
+        key = np.unique(np.concatenate(new_keys))  # either end's choice, once
         parts_i.append(key // m + n_old)
         parts_j.append(key % m + n_old)
     return parts_i, parts_j

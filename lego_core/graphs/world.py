@@ -20,7 +20,7 @@ import numpy as np
 
 from lego_core.graphs.halton import halton_points
 from lego_core.graphs.periodic import neighbour_tree
-from lego_core.graphs.roadmap import UNKNOWN, Roadmap, VertexKind
+from lego_core.graphs.roadmap import UNKNOWN, VALID, Roadmap, VertexKind
 
 #: Halton points whose validity estimates the world's free fraction.
 FREE_FRACTION_PROBES = 4096
@@ -62,7 +62,8 @@ class HaltonGraph:
     sequence prefix behind them (densification continues after it). No edge status (see
     ``EdgeStatusCache``)."""
 
-    __slots__ = ("key", "vertices", "edges", "costs", "radius", "drawn", "tree", "periodicity")
+    __slots__ = ("key", "vertices", "edges", "costs", "radius", "drawn", "tree", "periodicity", "clearance",
+                 "surely_free")
 
     def __init__(self, key: tuple, rm: Roadmap, drawn: int):
         for a in (rm.vertices, rm.edges, rm.costs):
@@ -72,17 +73,26 @@ class HaltonGraph:
         self.drawn = drawn
         self.periodicity = rm.periodicity
         self.tree = neighbour_tree(rm.vertices, rm.periodicity) if len(rm.vertices) else None
+        #: the vertices' ``Domain.clearance`` (None: the domain has none) and the edges it shows
+        #: valid (a new roadmap's starting status, so no query checks them)
+        self.clearance = rm.clearance
+        self.surely_free = rm.status == VALID
+        for a in (self.clearance, self.surely_free):
+            if a is not None:
+                a.setflags(write=False)
 
     @property
     def num_edges(self) -> int:
         return len(self.edges)
 
     def roadmap(self, status: np.ndarray | None = None) -> Roadmap:
-        """A new roadmap on this geometry (its own status array: ``status`` copied, or all UNKNOWN),
-        with the KD-tree kept for ``add_vertices``."""
+        """A new roadmap on this geometry (its own status array: ``status`` copied, or UNKNOWN but
+        for the edges the clearance shows valid), with the KD-tree kept for ``add_vertices``."""
+        if status is None:
+            status = np.where(self.surely_free, VALID, UNKNOWN).astype(np.int8)
         rm = Roadmap(self.vertices, self.edges, self.costs, self.radius,
                      kinds=np.full(len(self.vertices), VertexKind.HALTON), status=status,
-                     periodicity=self.periodicity)
+                     periodicity=self.periodicity, clearance=self.clearance)
         if self.tree is not None:
             rm.index_vertices(self.tree)
         return rm
@@ -180,8 +190,15 @@ class WorldRoadmaps:
     def _build_halton_graph(self, key: tuple) -> HaltonGraph:
         halton_seed, n, radius = key
         pts, drawn = self.valid_halton(halton_seed, n)
-        rm = Roadmap.rdisc(pts, radius, kinds=np.full(len(pts), VertexKind.HALTON), cost_fn=self.domain.edge_cost,
-                            periodicity=self.domain.periodicity)
+        d = self.domain
+        rm = Roadmap.rdisc(pts, radius, kinds=np.full(len(pts), VertexKind.HALTON), cost_fn=d.edge_cost,
+                           periodicity=d.periodicity)
+        clearance = d.clearance(pts) if d.periodicity is None else None
+        if clearance is not None:  # the edges shorter than an end's clearance: valid without a check
+            rm.clearance = np.asarray(clearance, dtype=float)
+            e = rm.edges
+            length = np.linalg.norm(rm.vertices[e[:, 1]] - rm.vertices[e[:, 0]], axis=1)
+            rm.status[length < np.maximum(rm.clearance[e[:, 0]], rm.clearance[e[:, 1]])] = VALID
         return HaltonGraph(key, rm, drawn)
 
     def valid_halton(self, halton_seed: int, n: int) -> tuple[np.ndarray, int]:
