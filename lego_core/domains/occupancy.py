@@ -27,7 +27,7 @@ MAP_LEARNED_RADIUS_SCALE = 0.5
 #: ``OccupancyGridDomain.preferred_learned_max_neighbours``: each learned node on a map joins at
 #: most this many nearest old vertices and this many nearest learned ones within its radius
 #: (docs/measurements.md, "Session 7: learned map query at Halton's cost").
-MAP_LEARNED_MAX_NEIGHBOURS = 8
+MAP_LEARNED_MAX_NEIGHBOURS = 6
 
 
 class OccupancyGridDomain(Domain):
