@@ -542,7 +542,9 @@ class Planner:
         scale = self.learned_radius_scale()
         limit = self.learned_max_neighbours() if self.sampler.learned else 0
         points = np.vstack([states, start[None], goal[None]])
-        clearance = d.clearance(points) if rm.clearance is not None else None  # new edges it shows valid: no check
+        # learned nodes' new edges that the clearance shows valid need no check (start's and goal's
+        # alone: no time saved, docs/measurements.md "Session 7: learned map query at Halton's cost")
+        clearance = d.clearance(points) if rm.clearance is not None and len(states) and self.sampler.learned else None
         if (scale < 1 or limit) and self.sampler.learned and len(states):
             # learned nodes: their radius and cap; start and goal: the full radius, no cap
             k = len(states)
