@@ -138,6 +138,10 @@ class BlockedGrid:
         planner marks such new roadmap edges valid without a check (``Roadmap``'s ``clearance``;
         docs/measurements.md, "Session 7: learned map query at Halton's cost")."""
         p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if self._bound is None:
+            self._set_bound(free_distance(self.blocked))
+        if grid_kernels.AVAILABLE:
+            return grid_kernels.clearance_bound(self._bound, p, self.origin, self.resolution)
         out = np.full(len(p), -np.inf)
         finite = np.isfinite(p).all(axis=1)
         if finite.any():

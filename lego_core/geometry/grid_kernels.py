@@ -86,6 +86,25 @@ def segments_blocked(blocked: np.ndarray, ua: np.ndarray, ub: np.ndarray, strict
                              bool(strict_corners))
 
 
+@_njit
+def _clearance_bound(bound, points, ox, oy, res):  # pragma: no cover - compiled
+    h, w = bound.shape
+    out = np.full(points.shape[0], -np.inf)
+    for i in range(points.shape[0]):
+        px, py = (points[i, 0] - ox) / res, (points[i, 1] - oy) / res
+        if 0.0 <= px < w and 0.0 <= py < h:  # False for NaN too
+            out[i] = bound[int(np.floor(py)), int(np.floor(px))] * res
+    return out
+
+
+def clearance_bound(bound: np.ndarray, points: np.ndarray, origin, resolution: float) -> np.ndarray:
+    """``BlockedGrid.clearance_bound``'s answer: ``bound`` (float32 (H, W), cells) at each point's
+    cell, in metres; -inf off the grid or not finite (one pass instead of ~12 numpy calls, ~0.1 ms
+    for a learned query's 152 points on the session-7 machine)."""
+    return _clearance_bound(bound, np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 2),
+                            float(origin[0]), float(origin[1]), float(resolution))
+
+
 def _warm() -> None:
     """Compile, or load from numba's cache, the kernel now (at import), not in a query."""
     blocked = np.zeros((3, 3), dtype=np.bool_)
@@ -93,6 +112,12 @@ def _warm() -> None:
     blocked.setflags(write=False)  # a BlockedGrid's array is read-only: another numba type
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)))
     segments_blocked(blocked, np.zeros((1, 2)), np.ones((1, 2)), strict_corners=True)
+    bound = np.ones((3, 3), dtype=np.float32)
+    bound.setflags(write=False)  # BlockedGrid's bound is read-only
+    for writeable in (True, False):
+        points = np.zeros((1, 2))
+        points.setflags(write=writeable)
+        clearance_bound(bound, points, (0.0, 0.0), 1.0)
 
 
 if AVAILABLE:

@@ -44,8 +44,9 @@ REGION_SIDE = 8
 #: Margin (logit units) added to every bound: both the bound and the proposed blocks' logits are
 #: float64 from the same float32 inputs, so only float64 rounding (~1e-14 here) separates them.
 BOUND_MARGIN = 1e-9
-#: The first batch of proposals is this many times the draws asked for (about 1 / the acceptance).
-FIRST_BATCH_FACTOR = 4.0
+#: The first batch of uniforms is for this many times the draws asked for: above 1 / the lowest
+#: acceptance seen on depot (0.17), so a second batch is rare; unused uniforms cost only their draw.
+FIRST_BATCH_FACTOR = 8.0
 
 
 def available() -> bool:
@@ -191,9 +192,10 @@ def draw_blocks(regions: BlockRegions, centre_rows: np.ndarray, folded: np.ndarr
     upper, cum = regions.bounds(s, g)
     got: list[np.ndarray] = []
     need, proposed = k, 0
-    budget = len(regions.order)  # more proposals than blocks: the full evaluation is cheaper
+    budget = max(len(regions.order), 1)  # at most as many proposals as blocks: then the full evaluation is cheaper
     batch = int(np.ceil(FIRST_BATCH_FACTOR * k)) + 8
     while need > 0 and proposed < budget:
+        batch = min(batch, budget - proposed)
         kept, used = _propose(upper, cum, regions.order, regions.starts, centre_rows, folded,
                               s[0], s[1], g[0], g[1], rng.random((3, batch)), need)
         got.append(kept)

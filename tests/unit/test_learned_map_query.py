@@ -123,6 +123,18 @@ def test_clearance_never_calls_a_blocked_segment_free():
     assert np.all(out == -np.inf)  # off the grid or not finite: nothing known
 
 
+def test_compiled_clearance_equals_numpys(monkeypatch):
+    from lego_core.geometry import grid_kernels
+
+    d = mg.room_grid(120, rooms=4, wall=2, door=10, seed=2, resolution=0.05).domain(robot_radius=0.15)
+    rng = np.random.default_rng(1)
+    p = d.lower - 0.5 + rng.random((20_000, 2)) * (d.upper - d.lower + 1.0)  # some off the grid
+    p[:5] = np.nan
+    compiled = d.clearance(p)
+    monkeypatch.setattr(grid_kernels, "AVAILABLE", False)
+    assert np.array_equal(compiled, d.clearance(p)) and np.isfinite(compiled).mean() > 0.5
+
+
 def test_compiled_join_gives_the_kd_trees_pairs_and_lengths():
     rng = np.random.default_rng(1)
     for trial in range(10):
@@ -200,7 +212,7 @@ def test_no_kernel_compiles_during_a_query(depot):
     from lego_core.geometry import grid_kernels
 
     kernels = (region_draw._region_bounds, region_draw._propose, nearest_pairs._join_pairs,
-               grid_kernels._segments_blocked)
+               grid_kernels._segments_blocked, grid_kernels._clearance_bound)
     d, sampler = depot
     before = [len(k.signatures) for k in kernels]
     pl = Planner(d, sampler, PlannerConfig(roadmap="sampled", num_samples=300))
