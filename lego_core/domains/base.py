@@ -140,6 +140,18 @@ class Domain(ABC):
         (``PlannerConfig.learned_radius_scale`` None takes it): 1.0, the paper's, by default."""
         return 1.0
 
+    def preferred_learned_max_neighbours(self) -> int:
+        """How many nearest neighbours a learned node joins at most (``PlannerConfig.learned_max_neighbours``
+        None takes it; 0: every vertex within its radius, the paper's r-disc rule, by default)."""
+        return 0
+
+    def clearance(self, states: np.ndarray) -> np.ndarray | None:
+        """float[n]: a lower bound on the distance from each state to any invalid state, such that
+        every straight edge from the state shorter than it (Euclidean length) is valid (-inf where
+        nothing is known); None: this domain has no such bound. The planner marks new roadmap edges
+        shorter than an end's clearance valid without checking them."""
+        return None
+
     def preferred_lazy_selector(self) -> str:
         """The LazySP edge selector (a name in ``lego_core.search.selectors.SELECTORS``) that suits
         this domain's edge checks; the planner's ``lazy_selector="auto"`` takes it. "incident":

@@ -130,6 +130,25 @@ class BlockedGrid:
                 out[idx[todo]] = self._traverse_chunked(ua[todo], ub[todo], strict_corners)
         return out
 
+    def clearance_bound(self, points: np.ndarray) -> np.ndarray:
+        """float[n]: a lower bound (metres) on the distance from each point to any point of a
+        blocked cell or of the grid's outside (``_clearance_bound_at`` of its cell); -inf off the
+        grid or not finite. A segment from the point shorter than this passes through free cells
+        only (``segments_blocked`` is False for it, with or without ``strict_corners``): the
+        planner marks such new roadmap edges valid without a check (``Roadmap``'s ``clearance``;
+        docs/measurements.md, "Session 7: learned map query at Halton's cost")."""
+        p = np.asarray(points, dtype=float).reshape(-1, 2)
+        if self._bound is None:
+            self._set_bound(free_distance(self.blocked))
+        if grid_kernels.AVAILABLE:
+            return grid_kernels.clearance_bound(self._bound, p, self.origin, self.resolution)
+        out = np.full(len(p), -np.inf)
+        finite = np.isfinite(p).all(axis=1)
+        if finite.any():
+            rows, cols = self.cells_of(p[finite])
+            out[finite] = self._clearance_bound_at(rows, cols) * self.resolution
+        return out
+
     def _traverse_chunked(self, ua: np.ndarray, ub: np.ndarray, strict_corners: bool = False) -> np.ndarray:
         out = np.empty(len(ua), dtype=bool)
         span = np.abs(ub - ua).sum(axis=1) + 3  # traversal entries per segment (upper bound)
