@@ -20,19 +20,12 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
+from lego_core.compiled import njit as _njit, numba
 
 #: False when numba does not import; callers then use their numpy paths.
 AVAILABLE = numba is not None
 #: Cells: a segment passing this close to a cell corner passes through it (``strict_corners``).
 CORNER_TOLERANCE = 1e-9
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
 
 
 @_njit

@@ -21,18 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
+from lego_core.compiled import njit as _njit, numba
 
 
 def available() -> bool:
     return numba is not None
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if numba is not None else fn
 
 
 @_njit

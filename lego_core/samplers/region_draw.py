@@ -31,12 +31,8 @@ import math
 
 import numpy as np
 
+from lego_core.compiled import njit as _njit, numba
 from lego_core.model.map_raster import query_logits
-
-try:
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
 
 #: Blocks per region side. 8 on depot: 720 regions, acceptance ~0.25 (4: 2726 regions, ~0.48;
 #: 16: 190, ~0.09); docs/measurements.md, "Session 7: learned map query at Halton's cost".
@@ -52,10 +48,6 @@ FIRST_BATCH_FACTOR = 8.0
 def available() -> bool:
     """Whether the compiled bound is there (numba imports)."""
     return numba is not None
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if numba is not None else fn
 
 
 @_njit

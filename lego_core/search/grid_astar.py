@@ -21,17 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
+from lego_core.compiled import njit as _njit, numba
 
 #: False when numba does not import; callers then use their numpy paths.
 AVAILABLE = numba is not None
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
 
 
 @_njit

@@ -34,10 +34,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.sparse.csgraph import connected_components, dijkstra
 
-try:
-    import numba
-except ImportError:  # pragma: no cover - depends on the installation
-    numba = None
+from lego_core.compiled import njit as _njit, numba
 
 #: False when numba does not import; callers then use scipy's Dijkstra.
 AVAILABLE = numba is not None
@@ -61,10 +58,6 @@ def landmark_distances(graph, count: int) -> np.ndarray:
         out[i] = dijkstra(graph, indices=int(largest[np.argmax(near[largest])]))
         near = out[i] if i == 0 else np.minimum(near, out[i])
     return np.ascontiguousarray(out.T)
-
-
-def _njit(fn):
-    return numba.njit(cache=True, nogil=True)(fn) if AVAILABLE else fn
 
 
 @_njit
