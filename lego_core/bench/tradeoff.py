@@ -223,18 +223,32 @@ def early_exit_grid_row(domain, queries, builds: dict | None = None) -> dict:
     early_exit_grid_path(domain, q0.start, q0.goal)  # makes the cached MCP object
     if builds is not None:
         builds["grid_early_exit_mcp_s"] = time.perf_counter() - t0
-    outcomes, fallbacks = [], 0
-    for q in queries:
-        t = time.perf_counter()
-        g = corridor_grid_path(domain, q.start, q.goal)
+    fallbacks = 0
+
+    def search(start, goal):
+        nonlocal fallbacks
+        g = corridor_grid_path(domain, start, goal)
         if not g.success:
             fallbacks += 1
-            g = early_exit_grid_path(domain, q.start, q.goal)
+            g = early_exit_grid_path(domain, start, goal)
+        return g
+
+    outcomes = _timed_grid_outcomes(domain, queries, search)
+    return summarize(GRID_EARLY_EXIT, "peer", None, outcomes, note=GRID_EARLY_EXIT_NOTE,
+                     corridor_fallbacks=fallbacks)
+
+
+def _timed_grid_outcomes(domain, queries, search) -> list[tuple[bool, float, float | None]]:
+    """(success, seconds, cost over the optimum) of ``search(start, goal) -> GridPath`` per query,
+    each timed alone; a path the domain's exact edge test rejects counts as a failure."""
+    outcomes = []
+    for q in queries:
+        t = time.perf_counter()
+        g = search(q.start, q.goal)
         elapsed = time.perf_counter() - t
         ok = g.success and bool(domain.edges_valid(g.path[:-1], g.path[1:]).all())
         outcomes.append((ok, elapsed, g.cost / q.optimum if ok else None))
-    return summarize(GRID_EARLY_EXIT, "peer", None, outcomes, note=GRID_EARLY_EXIT_NOTE,
-                     corridor_fallbacks=fallbacks)
+    return outcomes
 
 
 def astar_grid_row(domain, queries) -> dict:
@@ -247,13 +261,7 @@ def astar_grid_row(domain, queries) -> dict:
         return no_model_row(GRID_ASTAR, None, "numba is not installed (the grid A* is compiled)") | {
             "kind": "peer", "status": "unavailable"}
     astar_grid_path(domain, queries[0].start, queries[0].goal)
-    outcomes = []
-    for q in queries:
-        t = time.perf_counter()
-        g = astar_grid_path(domain, q.start, q.goal)
-        elapsed = time.perf_counter() - t
-        ok = g.success and bool(domain.edges_valid(g.path[:-1], g.path[1:]).all())
-        outcomes.append((ok, elapsed, g.cost / q.optimum if ok else None))
+    outcomes = _timed_grid_outcomes(domain, queries, lambda s, g: astar_grid_path(domain, s, g))
     return summarize(GRID_ASTAR, "peer", None, outcomes, note=GRID_ASTAR_NOTE)
 
 

@@ -202,7 +202,7 @@ class Roadmap:
                     length = np.linalg.norm(all_v[new_edges[:, 1]] - all_v[new_edges[:, 0]], axis=1)
                 else:
                     length = np.concatenate(lengths)
-                free = length < np.maximum(self.clearance[new_edges[:, 0]], self.clearance[new_edges[:, 1]])
+                free = surely_free(new_edges, length, self.clearance)
                 status[free] = VALID
                 self.edges_surely_free += int(np.count_nonzero(free))
         else:
@@ -252,6 +252,12 @@ class Roadmap:
             return self.graph().path_edges(path)
         except ValueError:
             raise ValueError("path uses a pair of vertices that is not an edge of the roadmap") from None
+
+
+def surely_free(edges: np.ndarray, length: np.ndarray, clearance: np.ndarray) -> np.ndarray:
+    """bool[e]: the edges (vertex index pairs, Euclidean ``length``) shorter than the clearance of
+    one of their ends (``Domain.clearance`` per vertex): valid without a check."""
+    return length < np.maximum(clearance[edges[:, 0]], clearance[edges[:, 1]])
 
 
 def _grouped_pairs(points, n_old, new_tree, old_tree, radii: np.ndarray, caps: np.ndarray) -> tuple[list, list]:

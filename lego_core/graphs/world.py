@@ -20,7 +20,7 @@ import numpy as np
 
 from lego_core.graphs.halton import halton_points
 from lego_core.graphs.periodic import neighbour_tree
-from lego_core.graphs.roadmap import UNKNOWN, VALID, Roadmap, VertexKind
+from lego_core.graphs.roadmap import UNKNOWN, VALID, Roadmap, VertexKind, surely_free
 
 #: Halton points whose validity estimates the world's free fraction.
 FREE_FRACTION_PROBES = 4096
@@ -197,8 +197,8 @@ class WorldRoadmaps:
         if clearance is not None:  # the edges shorter than an end's clearance: valid without a check
             rm.clearance = np.asarray(clearance, dtype=float)
             e = rm.edges
-            length = np.linalg.norm(rm.vertices[e[:, 1]] - rm.vertices[e[:, 0]], axis=1)
-            rm.status[length < np.maximum(rm.clearance[e[:, 0]], rm.clearance[e[:, 1]])] = VALID
+            rm.status[surely_free(e, np.linalg.norm(rm.vertices[e[:, 1]] - rm.vertices[e[:, 0]], axis=1),
+                                  rm.clearance)] = VALID
         return HaltonGraph(key, rm, drawn)
 
     def valid_halton(self, halton_seed: int, n: int) -> tuple[np.ndarray, int]:
