@@ -239,7 +239,7 @@ class LegoPlannerNode(ServingLifecycle, LifecycleNode):
         """Tell the online learner which world is current (after a map or a parameter change)."""
         world = self._state.world
         s = self._settings
-        if self._learner is not None and world is not None:
+        if self._learner is not None and world is not None and (s.learn_online or not self._learner.idle):
             # a fine-tuned model belongs to the map's cells, the inflation and the model it started from
             key = (WorldCache.key(world.map), s.model_path, s.robot_radius, s.occupied_threshold, s.allow_unknown)
             self._learner.map_current(world, key, s)

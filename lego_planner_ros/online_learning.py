@@ -150,6 +150,12 @@ class OnlineLearner:
     def running(self) -> bool:
         return self._job is not None
 
+    @property
+    def idle(self) -> bool:
+        """No job running and none waiting for its delay (``map_current`` with learn_online off
+        has nothing to do then)."""
+        return self._job is None and self._pending is None
+
     # -- the job -------------------------------------------------------------------------------------
     def _start(self, world, key, s) -> None:
         snap = world.map

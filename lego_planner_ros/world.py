@@ -49,6 +49,14 @@ def planner_config(s: Settings) -> PlannerConfig:
                          decoder_precision=s.decoder_precision)
 
 
+def warm_planner(domain: OccupancyGridDomain, sampler, s: Settings, on_map_roadmap=None) -> Planner:
+    """A planner of the settings on ``domain`` with ``sampler``, warmed up (its map roadmap building
+    in the background; ``on_map_roadmap`` is called when it is done)."""
+    planner = Planner(domain, sampler, planner_config(s))
+    planner.warm_up(num_samples=s.num_samples, on_map_roadmap=on_map_roadmap)
+    return planner
+
+
 def build_world(snap: MapSnapshot, s: Settings, domain: OccupancyGridDomain | None = None,
                 on_map_roadmap=None) -> tuple[World, list[str]]:
     """(world, notes to log): the domain (unless given: the same map and world parameters), the
@@ -60,23 +68,20 @@ def build_world(snap: MapSnapshot, s: Settings, domain: OccupancyGridDomain | No
                                      frame_id=snap.frame_id, source=f"map #{snap.seq}")
     choice = choose(s.sampler, s.model_path, domain, min_spacing=s.learned_min_spacing)
     notes = [n for n in (choice.fallback_note, choice.model_note and f"sampler '{s.sampler}': {choice.model_note}") if n]
-    planner = Planner(domain, choice.sampler, planner_config(s))
-    planner.warm_up(num_samples=s.num_samples, on_map_roadmap=on_map_roadmap)
+    planner = warm_planner(domain, choice.sampler, s, on_map_roadmap)
     return World(snap, domain, planner, choice.label, choice.fallback_note, s), notes
 
 
 def with_planner(world: World, s: Settings, on_map_roadmap=None) -> World:
     """The same map, domain and sampler with a planner for new planner settings."""
-    planner = Planner(world.domain, world.planner.sampler, planner_config(s))
-    planner.warm_up(num_samples=s.num_samples, on_map_roadmap=on_map_roadmap)
+    planner = warm_planner(world.domain, world.planner.sampler, s, on_map_roadmap)
     return World(world.map, world.domain, planner, world.sampler_label, world.sampler_note, s)
 
 
 def planner_with_sampler(world: World, sampler, label: str, on_map_roadmap=None) -> World:
     """The same map, domain and settings with another sampler (learn_online's fine-tuned model) and
     a planner for it (the domain's caches - Halton graph, edge statuses, map roadmap - are kept)."""
-    planner = Planner(world.domain, sampler, planner_config(world.settings))
-    planner.warm_up(num_samples=world.settings.num_samples, on_map_roadmap=on_map_roadmap)
+    planner = warm_planner(world.domain, sampler, world.settings, on_map_roadmap)
     return replace(world, planner=planner, sampler_label=label, sampler_note=None)
 
 
