@@ -126,8 +126,10 @@ def test_node_swaps_in_the_fine_tuned_model_and_keeps_answering_meanwhile(tmp_pa
             during.append((time.perf_counter() - t, resp.stats.sampler))
         text = wait_log(log, r"plans now sample with it \(lego\(online\)\)", timeout=10.0)
         assert during, "the job ended before a request could be sent during it"
-        # never blocked: every request during the job was answered by the shipped model, in request time
-        assert all(s == "lego" for _, s in during), during
+        # never blocked: every request during the job was answered by the shipped model, in request
+        # time (the swap can land while the loop's last request is in flight: that one may be online)
+        labels = [s for _, s in during]
+        assert all(s == "lego" for s in labels[:-1]) and labels[-1] in ("lego", "lego(online)"), labels
         assert max(dt for dt, _ in during) < 10.0, during
         assert re.search(r"held-out cross entropy [\d.]+ -> [\d.]+ nats", text), text[-2000:]
         after = plan()
